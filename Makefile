@@ -1,0 +1,46 @@
+# hyperfix: `make demo` runs the main job, `make test` runs every test.
+# Both create .venv (Python 3.11) and build the Rust extension in release mode.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.deps-stamp
+BUILD_STAMP := $(VENV)/.build-stamp
+RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml pyproject.toml
+
+.PHONY: demo test build venv bench lint clean rust-test py-test
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q "maturin>=1.5,<2" "numpy>=1.26" "pandas>=2.1" "matplotlib>=3.8" \
+		"pytest>=8" "hypothesis>=6.100" "scipy>=1.11"
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+$(BUILD_STAMP): $(STAMP) $(RUST_SOURCES)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet
+	touch $(BUILD_STAMP)
+
+build: $(BUILD_STAMP)
+
+demo: build
+	$(VENV)/bin/hyperfix demo
+
+rust-test:
+	cargo test --release -p hyperfix --quiet
+
+py-test: build
+	$(PY) -m pytest tests
+
+test: build rust-test py-test
+
+bench: build
+	$(VENV)/bin/hyperfix bench
+
+lint: build
+	cargo fmt --check
+	cargo clippy -p hyperfix --release -- -D warnings
+
+clean:
+	rm -rf $(VENV) target

@@ -1,0 +1,195 @@
+//! TDOA averaging: an arbitrary set of pairs → the closest consistent TDOA vector
+//! (algorithms.md §2.7; Kitić §4).
+//!
+//! With the incidence matrix `Δ` of the pair graph (+1 at `i`, −1 at `j`) the noise-free pair
+//! vector is `z = Δ v`. The weighted least-squares projection with gauge `1ᵀ v = 0` solves
+//! `(ΔᵀWΔ + 11ᵀ) v = ΔᵀW z`; the `11ᵀ` term fixes the gauge and keeps the matrix SPD. For the
+//! complete graph with unit weights this is the row mean of the skew TDOA matrix.
+//!
+//! Only the largest connected component of the pair graph is used: TDOAs between components carry
+//! no common offset.
+
+use crate::error::{Error, Result};
+use crate::graph::UnionFind;
+use crate::model::{NoiseModel, Tdoa};
+use nalgebra::{DMatrix, DVector};
+
+/// The consistent TDOA vector of one connected component.
+#[derive(Clone, Debug)]
+pub struct AveragedTdoa {
+    /// Sensor indices of the component, ascending.
+    pub sensors: Vec<usize>,
+    /// `v_k` for `sensors[k]`, metres, with `sum v = 0`: `v_k = D_k + o` for an unknown offset `o`.
+    pub v: Vec<f64>,
+    /// Cholesky factor of `ΔᵀWΔ + 11ᵀ` (component-local indices), kept for covariances.
+    system: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+}
+
+impl AveragedTdoa {
+    /// `v[a] - v[b]` for component-local indices: the consistent TDOA `z_ab`.
+    pub fn z(&self, a: usize, b: usize) -> f64 {
+        self.v[a] - self.v[b]
+    }
+
+    /// Component-local index of sensor `s`.
+    pub fn local(&self, s: usize) -> Option<usize> {
+        self.sensors.binary_search(&s).ok()
+    }
+
+    /// Covariance of `v` up to the factor `sigma²`: `L⁺` (the Laplacian pseudo-inverse) for
+    /// independent unit-weight pair noise, the centring projector `I - 11ᵀ/k` for arrival noise.
+    pub fn covariance(&self, noise: NoiseModel) -> DMatrix<f64> {
+        let k = self.sensors.len();
+        match noise {
+            NoiseModel::Pairs => {
+                // (L + 11ᵀ)⁻¹ = L⁺ + 11ᵀ/k²
+                let mut inv = self.system.inverse();
+                let c = 1.0 / (k * k) as f64;
+                inv.add_scalar_mut(-c);
+                inv
+            }
+            NoiseModel::Arrivals => {
+                let mut p = DMatrix::identity(k, k);
+                p.add_scalar_mut(-1.0 / k as f64);
+                p
+            }
+        }
+    }
+}
+
+/// Projects a set of pairs (canonical or not, at most one per pair preferred) onto the nearest
+/// consistent TDOA vector over the largest connected component of the pair graph.
+/// `weights` (one per pair, > 0) default to 1.
+///
+/// Returns `None` when there are no pairs.
+///
+/// # Errors
+/// [`Error::Shape`] if `weights` has the wrong length, [`Error::InvalidParameter`] for a weight
+/// that is not finite and positive, [`Error::InvalidPair`] for an index `>= n_sensors` or `i == j`.
+pub fn average_tdoa(n_sensors: usize, pairs: &[Tdoa], weights: Option<&[f64]>) -> Result<Option<AveragedTdoa>> {
+    crate::model::validate_tdoas(n_sensors, pairs)?;
+    if let Some(w) = weights {
+        if w.len() != pairs.len() {
+            return Err(Error::Shape {
+                name: "weights",
+                expected: format!("{} values", pairs.len()),
+                got: w.len().to_string(),
+            });
+        }
+        if let Some(&bad) = w.iter().find(|w| !(w.is_finite() && **w > 0.0)) {
+            return Err(Error::invalid("weight", bad, "must be finite and > 0"));
+        }
+    }
+    Ok(average_unchecked(n_sensors, pairs, weights))
+}
+
+/// [`average_tdoa`] without argument checks (indices must be valid).
+pub(crate) fn average_unchecked(n_sensors: usize, pairs: &[Tdoa], weights: Option<&[f64]>) -> Option<AveragedTdoa> {
+    if pairs.is_empty() {
+        return None;
+    }
+    let mut uf = UnionFind::new(n_sensors);
+    for t in pairs {
+        uf.union(t.i, t.j);
+    }
+    // Largest component among the sensors that appear in a pair (ties: the lowest sensor index).
+    let mut best_root = usize::MAX;
+    let mut best_size = 0;
+    for t in pairs {
+        let r = uf.find(t.i);
+        let sz = uf.set_size(r);
+        if sz > best_size {
+            best_size = sz;
+            best_root = r;
+        }
+    }
+    let sensors: Vec<usize> = (0..n_sensors).filter(|&s| uf.find(s) == best_root).collect();
+    let k = sensors.len();
+    let mut local = vec![usize::MAX; n_sensors];
+    for (a, &s) in sensors.iter().enumerate() {
+        local[s] = a;
+    }
+    let mut m = DMatrix::from_element(k, k, 1.0);
+    let mut rhs = DVector::zeros(k);
+    for (idx, t) in pairs.iter().enumerate() {
+        let (a, b) = (local[t.i], local[t.j]);
+        if a == usize::MAX {
+            continue;
+        }
+        let w = weights.map_or(1.0, |w| w[idx]);
+        m[(a, a)] += w;
+        m[(b, b)] += w;
+        m[(a, b)] -= w;
+        m[(b, a)] -= w;
+        rhs[a] += w * t.z;
+        rhs[b] -= w * t.z;
+    }
+    let system = m.cholesky()?;
+    let v = system.solve(&rhs);
+    Some(AveragedTdoa {
+        sensors,
+        v: v.iter().copied().collect(),
+        system,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn complete_graph_is_row_mean() {
+        let v_true = [0.3, -1.0, 0.2, 0.9];
+        let noise = [0.01, -0.02, 0.005, 0.0, 0.015, -0.01];
+        let mut pairs = Vec::new();
+        let mut k = 0;
+        for i in 0..4 {
+            for j in (i + 1)..4 {
+                pairs.push(Tdoa::new(i, j, v_true[i] - v_true[j] + noise[k]));
+                k += 1;
+            }
+        }
+        let avg = average_tdoa(4, &pairs, None).unwrap().unwrap();
+        // row means of the skew matrix
+        for i in 0..4 {
+            let mut mean = 0.0;
+            for t in &pairs {
+                if t.i == i {
+                    mean += t.z;
+                } else if t.j == i {
+                    mean -= t.z;
+                }
+            }
+            mean /= 4.0;
+            assert!((avg.v[i] - mean).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn consistent_tree_is_reproduced_exactly_and_largest_component_used() {
+        let v = [1.0, 0.5, -0.25, 2.0, 0.0, 0.7];
+        // component {0,1,2,3} as a chain; component {4,5} separate
+        let pairs = [Tdoa::new(0, 1, v[0] - v[1]), Tdoa::new(2, 1, v[2] - v[1]), Tdoa::new(3, 2, v[3] - v[2]), Tdoa::new(4, 5, v[4] - v[5])];
+        let avg = average_tdoa(6, &pairs, None).unwrap().unwrap();
+        assert_eq!(avg.sensors, vec![0, 1, 2, 3]);
+        for a in 0..4 {
+            for b in 0..4 {
+                assert!((avg.z(a, b) - (v[a] - v[b])).abs() < 1e-13);
+            }
+        }
+    }
+
+    #[test]
+    fn pair_noise_covariance_is_laplacian_pseudoinverse() {
+        let pairs: Vec<Tdoa> = (0..5).flat_map(|i| ((i + 1)..5).map(move |j| Tdoa::new(i, j, 0.0))).collect();
+        let avg = average_tdoa(5, &pairs, None).unwrap().unwrap();
+        let c = avg.covariance(NoiseModel::Pairs);
+        // complete graph: L⁺ = (I - 11ᵀ/k)/k
+        for a in 0..5 {
+            for b in 0..5 {
+                let want = ((a == b) as i32 as f64 - 0.2) / 5.0;
+                assert!((c[(a, b)] - want).abs() < 1e-14);
+            }
+        }
+    }
+}

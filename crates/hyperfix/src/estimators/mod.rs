@@ -1,0 +1,508 @@
+//! Closed-form and ML multilateration of one source per frame from any set of TDOA pairs.
+//!
+//! Why the split: each estimator file is the pure math of one method on normalised data (see its
+//! doc for the paper and equations); this module owns what they share — validation, coordinate
+//! normalisation, choosing one hypothesis per pair, reducing pairs to a reference vector, and the
+//! finishing of every [`Estimate`] (residuals, cost, covariance) in metres.
+
+pub mod averaging;
+pub(crate) mod chan_ho;
+pub(crate) mod frame;
+pub(crate) mod plane;
+pub(crate) mod spherical;
+pub(crate) mod srls;
+
+use crate::error::{Error, Result};
+use crate::estimate::{Estimate, Status};
+use crate::minimal::reference::solve_reference_into;
+use crate::model::{validate_tdoas, Frames, NoiseModel, Point, Sensors, Tdoa};
+use crate::refine::problems::pairs::{unit_and_range, PairProblem};
+use crate::refine::problems::reference_cov::ReferenceCovProblem;
+use crate::refine::{lm, LmOptions, Loss};
+use frame::{reference_vector, select_hypotheses, Context, RefVector, Selected};
+use nalgebra::SMatrix;
+use rayon::prelude::*;
+use std::str::FromStr;
+
+pub use averaging::{average_tdoa, AveragedTdoa};
+
+/// A localisation method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Unconstrained spherical LS (Kitić §3.2).
+    Spherical,
+    /// SR-LS, Beck-Stoica's global constrained spherical LS.
+    Srls,
+    /// Chan-Ho two-stage WLS.
+    ChanHo,
+    /// Schmidt's plane intersection with row normalisation.
+    Plane,
+    /// The reference-sensor minimal case (`D + 1` sensors): every candidate is returned.
+    Minimal,
+    /// Maximum likelihood / hyperbolic LS by Levenberg-Marquardt.
+    Ml,
+}
+
+impl Method {
+    /// Every method, in the order of the docs.
+    pub const ALL: [Method; 6] = [Method::Spherical, Method::Srls, Method::ChanHo, Method::Plane, Method::Minimal, Method::Ml];
+    /// Their names.
+    pub const NAMES: [&'static str; 6] = ["spherical", "srls", "chan-ho", "plane", "minimal", "ml"];
+
+    /// The name used by the CLI and the Python API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Spherical => "spherical",
+            Method::Srls => "srls",
+            Method::ChanHo => "chan-ho",
+            Method::Plane => "plane",
+            Method::Minimal => "minimal",
+            Method::Ml => "ml",
+        }
+    }
+
+    /// Fewest sensors (in the connected pair graph) the method needs in `d` dimensions.
+    pub fn min_sensors(self, d: usize) -> usize {
+        match self {
+            Method::Minimal | Method::Ml => d + 1,
+            _ => d + 2,
+        }
+    }
+}
+
+impl FromStr for Method {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s || (s == "chanho" && *m == Method::ChanHo))
+            .ok_or_else(|| Error::unknown("method", s, &Method::NAMES))
+    }
+}
+
+/// Which objective ML minimises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum MlFormulation {
+    /// `sum rho(z - (D_i - D_j))` over the given pairs (paper 000 eq. 8).
+    #[default]
+    Pairs,
+    /// `(d - d̂)ᵀ Q⁻¹ (d - d̂)` on the reference vector with its noise covariance (paper 002 eq. 5).
+    Reference,
+}
+
+impl FromStr for MlFormulation {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "pairs" => Ok(MlFormulation::Pairs),
+            "reference" => Ok(MlFormulation::Reference),
+            _ => Err(Error::unknown("ML formulation", s, &["pairs", "reference"])),
+        }
+    }
+}
+
+/// Options of [`locate`] and [`locate_batch`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocateOptions {
+    /// The method.
+    pub method: Method,
+    /// Reference sensor for the reference-vector methods; `None` picks one (see the crate docs).
+    pub reference: Option<usize>,
+    /// Noise model, for weights and covariances.
+    pub noise: NoiseModel,
+    /// Noise std (m); `None` estimates it from the residuals for the covariance.
+    pub sigma: Option<f64>,
+    /// Loss of ML (scales in metres); the closed forms always report the L2 cost.
+    pub loss: Loss,
+    /// Objective of ML.
+    pub formulation: MlFormulation,
+    /// LM settings of ML.
+    pub lm: LmOptions,
+}
+
+impl Default for LocateOptions {
+    fn default() -> Self {
+        LocateOptions {
+            method: Method::Ml,
+            reference: None,
+            noise: NoiseModel::Pairs,
+            sigma: None,
+            loss: Loss::L2,
+            formulation: MlFormulation::Pairs,
+            lm: LmOptions::default(),
+        }
+    }
+}
+
+impl LocateOptions {
+    /// Options for `method`, everything else default.
+    pub fn new(method: Method) -> Self {
+        LocateOptions {
+            method,
+            ..Default::default()
+        }
+    }
+
+    fn validate(&self, n_sensors: usize) -> Result<()> {
+        if let Some(r) = self.reference {
+            if r >= n_sensors {
+                return Err(Error::invalid("reference", r, "not a sensor index"));
+            }
+        }
+        if let Some(s) = self.sigma {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(Error::invalid("sigma", s, "must be finite and > 0 metres"));
+            }
+        }
+        if self.lm.max_iterations == 0 {
+            return Err(Error::invalid("max_iterations", 0, "must be >= 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Locates the source of one frame.
+///
+/// `tdoas` may hold several hypotheses per pair; every method except the robust ones uses one per
+/// pair, the highest `scores` entry (or the first row). `start` (m) overrides ML's closed-form
+/// initialisation.
+///
+/// # Errors
+/// Malformed input: [`Error::InvalidPair`] (i == j, unknown index), [`Error::NonFinite`],
+/// [`Error::Shape`] (scores length), [`Error::InvalidParameter`] (options). Bad luck is a status.
+///
+/// # Example
+/// ```
+/// use hyperfix::{locate, LocateOptions, Method, Point, Sensors, Tdoa};
+/// let r = vec![
+///     Point::<3>::new(0.0, 0.0, 0.0), Point::<3>::new(4.0, 0.0, 0.0), Point::<3>::new(0.0, 4.6, 0.0),
+///     Point::<3>::new(0.0, 0.0, 1.5), Point::<3>::new(4.0, 4.6, 1.5), Point::<3>::new(4.0, 0.0, 1.5),
+/// ];
+/// let s = Point::<3>::new(1.2, 2.1, 0.8);
+/// let pairs: Vec<Tdoa> = (1..6).map(|i| Tdoa::new(i, 0, Tdoa::predict(&r, i, 0, &s))).collect();
+/// let est = locate(&Sensors::new(r).unwrap(), &pairs, None, &LocateOptions::new(Method::Srls), None).unwrap();
+/// assert!((est.position.unwrap() - s).norm() < 1e-9);
+/// ```
+pub fn locate<const D: usize>(
+    sensors: &Sensors<D>,
+    tdoas: &[Tdoa],
+    scores: Option<&[f64]>,
+    opts: &LocateOptions,
+    start: Option<Point<D>>,
+) -> Result<Estimate<D>> {
+    validate_tdoas(sensors.len(), tdoas)?;
+    opts.validate(sensors.len())?;
+    if let Some(s) = scores {
+        if s.len() != tdoas.len() {
+            return Err(Error::Shape {
+                name: "scores",
+                expected: format!("{} values", tdoas.len()),
+                got: s.len().to_string(),
+            });
+        }
+        crate::error::check_finite("scores", s)?;
+    }
+    if let Some(p) = start {
+        crate::error::check_finite("start", p.as_slice())?;
+    }
+    let ctx = Context::new(sensors);
+    Ok(locate_in(&ctx, tdoas, scores, opts, start))
+}
+
+/// Locates every frame, in parallel over frames on the current rayon pool.
+/// `starts`, when given, holds one ML start per frame (m).
+///
+/// # Errors
+/// As [`locate`], for the first bad measurement of any frame; [`Error::Shape`] if `starts` does
+/// not have one entry per frame.
+pub fn locate_batch<const D: usize>(
+    sensors: &Sensors<D>,
+    frames: &Frames,
+    opts: &LocateOptions,
+    starts: Option<&[Point<D>]>,
+) -> Result<Vec<Estimate<D>>> {
+    validate_tdoas(sensors.len(), frames.all_tdoas())?;
+    opts.validate(sensors.len())?;
+    if let Some(st) = starts {
+        if st.len() != frames.len() {
+            return Err(Error::Shape {
+                name: "starts",
+                expected: format!("{} positions (one per frame)", frames.len()),
+                got: st.len().to_string(),
+            });
+        }
+        for (k, p) in st.iter().enumerate() {
+            if let Some(c) = p.iter().position(|v| !v.is_finite()) {
+                return Err(Error::NonFinite {
+                    name: "starts",
+                    index: k * D + c,
+                    value: p[c],
+                });
+            }
+        }
+    }
+    let ctx = Context::new(sensors);
+    Ok((0..frames.len())
+        .into_par_iter()
+        .map(|k| locate_in(&ctx, frames.tdoas(k), frames.scores(k), opts, starts.map(|s| s[k])))
+        .collect())
+}
+
+/// Number of distinct sensors in the largest connected component of the pair graph.
+fn component_size(n: usize, pairs: &[Tdoa]) -> usize {
+    let mut uf = crate::graph::UnionFind::new(n);
+    let mut best = 0;
+    for t in pairs {
+        uf.union(t.i, t.j);
+        best = best.max(uf.set_size(t.i));
+    }
+    best
+}
+
+/// The method on a validated frame. Never fails: bad luck is a status.
+fn locate_in<const D: usize>(
+    ctx: &Context<D>,
+    tdoas: &[Tdoa],
+    scores: Option<&[f64]>,
+    opts: &LocateOptions,
+    start: Option<Point<D>>,
+) -> Estimate<D> {
+    let sel = select_hypotheses(tdoas, scores, ctx.scale);
+    if component_size(ctx.sensors.len(), &sel.pairs) < opts.method.min_sensors(D) {
+        return Estimate::failed(Status::Underdetermined);
+    }
+    let rv = || reference_vector(ctx, &sel.pairs, opts.reference, opts.noise).ok_or(Status::Underdetermined);
+    let outcome: std::result::Result<Solved<D>, Status> = match opts.method {
+        Method::Spherical => rv().and_then(|rv| spherical::solve(&rv)).map(Solved::plain),
+        Method::Srls => rv().and_then(|rv| srls::solve(&rv)).map(|s| Solved {
+            position: s.position,
+            iterations: s.iterations,
+            note: s.note,
+            ..Solved::plain(s.position)
+        }),
+        Method::ChanHo => rv().and_then(|rv| {
+            let q = rv.covariance();
+            chan_ho::solve(&rv, &q).map(|s| Solved {
+                note: s.note,
+                ..Solved::plain(s.position)
+            })
+        }),
+        Method::Plane => solve_plane(ctx, &sel),
+        Method::Minimal => rv().and_then(|rv| solve_minimal(ctx, &sel, &rv)),
+        Method::Ml => solve_ml(ctx, &sel, opts, start),
+    };
+    match outcome {
+        Ok(solved) => finish(ctx, tdoas, &sel, solved, opts),
+        Err(status) => Estimate::failed(status),
+    }
+}
+
+/// An estimator's raw output in normalised coordinates.
+struct Solved<const D: usize> {
+    position: Point<D>,
+    iterations: usize,
+    note: Option<&'static str>,
+    candidates: Vec<Point<D>>,
+    /// ML's own objective in metres, when it is not the L2 pair cost.
+    cost: Option<f64>,
+}
+
+impl<const D: usize> Solved<D> {
+    fn plain(position: Point<D>) -> Self {
+        Solved {
+            position,
+            iterations: 0,
+            note: None,
+            candidates: Vec::new(),
+            cost: None,
+        }
+    }
+}
+
+fn solve_plane<const D: usize>(ctx: &Context<D>, sel: &Selected) -> std::result::Result<Solved<D>, Status> {
+    let avg = averaging::average_unchecked(ctx.sensors.len(), &sel.pairs, None).ok_or(Status::Underdetermined)?;
+    let pos: Vec<Point<D>> = avg.sensors.iter().map(|&s| ctx.sensors[s]).collect();
+    plane::solve(&pos, &avg.v).map(Solved::plain)
+}
+
+/// Sum of squared pair residuals in normalised units.
+fn pair_cost<const D: usize>(ctx: &Context<D>, pairs: &[Tdoa], s: &Point<D>) -> f64 {
+    pairs.iter().map(|t| t.residual(&ctx.sensors, s).powi(2)).sum()
+}
+
+/// Candidates of the minimal solver on the first `D` entries of the reference vector; the
+/// position is the candidate with the lowest pair cost over all the frame's pairs.
+fn minimal_candidates<const D: usize>(rv: &RefVector<D>) -> Vec<Point<D>> {
+    let mut out = Vec::with_capacity(2);
+    if rv.d.len() >= D {
+        solve_reference_into(&rv.r0, &rv.pos[..D], &rv.d[..D], &mut out);
+    }
+    out
+}
+
+fn solve_minimal<const D: usize>(ctx: &Context<D>, sel: &Selected, rv: &RefVector<D>) -> std::result::Result<Solved<D>, Status> {
+    let cands = minimal_candidates(rv);
+    let best = cands
+        .iter()
+        .min_by(|a, b| pair_cost(ctx, &sel.pairs, a).total_cmp(&pair_cost(ctx, &sel.pairs, b)))
+        .copied()
+        .ok_or(Status::NoRealSolution)?;
+    Ok(Solved {
+        candidates: cands.iter().map(|c| ctx.to_metres(c)).collect(),
+        ..Solved::plain(best)
+    })
+}
+
+/// ML starts: the user's start, else the first closed form that succeeds (SR-LS, Chan-Ho,
+/// spherical, plane), else every minimal candidate.
+fn ml_starts<const D: usize>(ctx: &Context<D>, sel: &Selected, rv: Option<&RefVector<D>>, start: Option<Point<D>>) -> Vec<Point<D>> {
+    if let Some(s) = start {
+        return vec![ctx.to_normalized(&s)];
+    }
+    if let Some(rv) = rv {
+        if let Ok(s) = srls::solve(rv) {
+            return vec![s.position];
+        }
+        if let Ok(s) = chan_ho::solve(rv, &rv.covariance()) {
+            return vec![s.position];
+        }
+        if let Ok(s) = spherical::solve(rv) {
+            return vec![s];
+        }
+    }
+    if let Ok(s) = solve_plane(ctx, sel) {
+        return vec![s.position];
+    }
+    match rv {
+        Some(rv) => minimal_candidates(rv),
+        None => Vec::new(),
+    }
+}
+
+fn solve_ml<const D: usize>(
+    ctx: &Context<D>,
+    sel: &Selected,
+    opts: &LocateOptions,
+    start: Option<Point<D>>,
+) -> std::result::Result<Solved<D>, Status> {
+    let rv = reference_vector(ctx, &sel.pairs, opts.reference, opts.noise);
+    let starts = ml_starts(ctx, sel, rv.as_ref(), start);
+    if starts.is_empty() {
+        return Err(Status::NoRealSolution);
+    }
+    let loss = opts.loss.scaled(1.0 / ctx.scale);
+    let mut best: Option<(Point<D>, crate::refine::LmReport)> = None;
+    let reference_parts = match opts.formulation {
+        MlFormulation::Pairs => None,
+        MlFormulation::Reference => {
+            let rv = rv.as_ref().ok_or(Status::Underdetermined)?;
+            let chol = rv.covariance().cholesky().ok_or(Status::Degenerate)?;
+            Some((rv, chol.l()))
+        }
+    };
+    for s0 in starts {
+        let (s, rep) = match &reference_parts {
+            None => lm(&PairProblem { sensors: &ctx.sensors, pairs: &sel.pairs }, s0, loss, &opts.lm),
+            Some((rv, l)) => lm(
+                &ReferenceCovProblem {
+                    reference: rv.r0,
+                    others: &rv.pos,
+                    d: &rv.d,
+                    chol_l: l,
+                },
+                s0,
+                loss,
+                &opts.lm,
+            ),
+        };
+        if best.as_ref().is_none_or(|(_, b)| rep.cost < b.cost) {
+            best = Some((s, rep));
+        }
+    }
+    let (s, rep) = best.ok_or(Status::NoRealSolution)?;
+    if !rep.converged || !s.iter().all(|v| v.is_finite()) {
+        return Err(Status::NoConvergence);
+    }
+    Ok(Solved {
+        iterations: rep.iterations,
+        cost: Some(rep.cost * loss.cost_factor(ctx.scale)),
+        ..Solved::plain(s)
+    })
+}
+
+/// Residuals, cost and covariance in metres.
+fn finish<const D: usize>(ctx: &Context<D>, tdoas: &[Tdoa], sel: &Selected, solved: Solved<D>, opts: &LocateOptions) -> Estimate<D> {
+    let s = ctx.to_metres(&solved.position);
+    if !s.iter().all(|v| v.is_finite()) {
+        return Estimate::failed(Status::Degenerate);
+    }
+    let residuals: Vec<f64> = tdoas.iter().map(|t| t.residual(&ctx.raw, &s)).collect();
+    let cost = solved
+        .cost
+        .unwrap_or_else(|| sel.rows.iter().map(|&r| residuals[r] * residuals[r]).sum());
+    let used: Vec<Tdoa> = sel.rows.iter().map(|&r| tdoas[r].canonical()).collect();
+    let used_res: Vec<f64> = sel.rows.iter().map(|&r| residuals[r]).collect();
+    Estimate {
+        position: Some(s),
+        covariance: covariance(&ctx.raw, &used, &used_res, &s, opts.noise, opts.sigma),
+        residuals,
+        cost,
+        status: Status::Ok,
+        iterations: solved.iterations,
+        n_used: sel.rows.len(),
+        candidates: solved.candidates,
+        note: solved.note,
+    }
+}
+
+/// `sigma² (JᵀWJ)⁻¹` at `s` (m²): the pair Jacobian for independent pair noise, the offset-model
+/// Fisher matrix `sum (u_k - ū)(u_k - ū)ᵀ` for arrival noise. Without `sigma`, the a-posteriori
+/// variance of the residuals is used (`None` when there are no redundant measurements).
+pub(crate) fn covariance<const D: usize>(
+    sensors: &[Point<D>],
+    pairs: &[Tdoa],
+    residuals: &[f64],
+    s: &Point<D>,
+    noise: NoiseModel,
+    sigma: Option<f64>,
+) -> Option<SMatrix<f64, D, D>> {
+    let mut info = SMatrix::<f64, D, D>::zeros();
+    let var = match noise {
+        NoiseModel::Pairs => {
+            for t in pairs {
+                let g = unit_and_range(s, &sensors[t.i]).0 - unit_and_range(s, &sensors[t.j]).0;
+                info += g * g.transpose();
+            }
+            let dof = pairs.len() as f64 - D as f64;
+            match sigma {
+                Some(sg) => sg * sg,
+                None if dof > 0.0 => residuals.iter().map(|e| e * e).sum::<f64>() / dof,
+                None => return None,
+            }
+        }
+        NoiseModel::Arrivals => {
+            let mut members: Vec<usize> = pairs.iter().flat_map(|t| [t.i, t.j]).collect();
+            members.sort_unstable();
+            members.dedup();
+            let u: Vec<Point<D>> = members.iter().map(|&k| unit_and_range(s, &sensors[k]).0).collect();
+            let mean = u.iter().fold(Point::<D>::zeros(), |a, b| a + b) / u.len() as f64;
+            for uk in &u {
+                let g = uk - mean;
+                info += g * g.transpose();
+            }
+            let dof = members.len() as f64 - 1.0 - D as f64;
+            match sigma {
+                Some(sg) => sg * sg,
+                None if dof > 0.0 => {
+                    let rp: Vec<Tdoa> = pairs.iter().zip(residuals).map(|(t, e)| Tdoa::new(t.i, t.j, *e)).collect();
+                    let avg = averaging::average_unchecked(sensors.len(), &rp, None)?;
+                    avg.v.iter().map(|v| v * v).sum::<f64>() / dof
+                }
+                None => return None,
+            }
+        }
+    };
+    let inv = info.try_inverse()?;
+    let cov = inv * var;
+    (cov.iter().all(|v| v.is_finite()) && (0..D).all(|k| cov[(k, k)] >= 0.0)).then_some(cov)
+}

@@ -1,0 +1,3 @@
+//! Polynomial tools: univariate real roots (companion matrix + Newton polishing).
+
+pub mod univariate;

@@ -1,0 +1,4 @@
+//! Least-squares problems for [`crate::refine::lm`].
+
+pub mod pairs;
+pub mod reference_cov;

@@ -1,0 +1,111 @@
+//! Hyperbolic least squares on arbitrary TDOA pairs (paper 000 eq. 8):
+//! `min_s sum_k rho(z_k - (||r_i - s|| - ||r_j - s||))`.
+
+use crate::model::{Point, Tdoa};
+use crate::refine::lm::{Accumulator, LeastSquaresProblem};
+use nalgebra::DVector;
+
+/// Distance below which a source is treated as sitting on a sensor (gradient undefined).
+pub(crate) const MIN_RANGE: f64 = 1e-12;
+
+/// The source-only pair problem. Sensors and pairs are borrowed; parameters are the position.
+pub struct PairProblem<'a, const D: usize> {
+    /// Sensor positions (m).
+    pub sensors: &'a [Point<D>],
+    /// Measurements (m).
+    pub pairs: &'a [Tdoa],
+}
+
+/// Unit vector from `r` to `s` and the range, with the range clamped away from 0.
+#[inline]
+pub(crate) fn unit_and_range<const D: usize>(s: &Point<D>, r: &Point<D>) -> (Point<D>, f64) {
+    let v = s - r;
+    let d = v.norm().max(MIN_RANGE);
+    (v / d, d)
+}
+
+impl<const D: usize> LeastSquaresProblem for PairProblem<'_, D> {
+    type Params = Point<D>;
+
+    fn num_params(&self) -> usize {
+        D
+    }
+
+    fn accumulate<A: Accumulator>(&self, s: &Point<D>, acc: &mut A) {
+        let cols: [usize; D] = std::array::from_fn(|k| k);
+        let jac = acc.wants_jacobian();
+        for t in self.pairs {
+            let (ui, di) = unit_and_range(s, &self.sensors[t.i]);
+            let (uj, dj) = unit_and_range(s, &self.sensors[t.j]);
+            let e = t.z - (di - dj);
+            if jac {
+                // de/ds = -(u_i - u_j)
+                let vals: [f64; D] = std::array::from_fn(|k| uj[k] - ui[k]);
+                acc.add(e, &cols, &vals);
+            } else {
+                acc.add(e, &[], &[]);
+            }
+        }
+    }
+
+    fn step(&self, s: &Point<D>, delta: &DVector<f64>) -> Point<D> {
+        s + Point::<D>::from_iterator(delta.iter().copied())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::refine::lm::DenseAccumulator;
+    use crate::refine::loss::Loss;
+
+    /// Collects the Jacobian rows (test accumulator).
+    struct Rows(Vec<(f64, Vec<f64>)>);
+    impl Accumulator for Rows {
+        fn wants_jacobian(&self) -> bool {
+            true
+        }
+        fn add(&mut self, e: f64, _c: &[usize], v: &[f64]) {
+            self.0.push((e, v.to_vec()));
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let sensors = [Point::<3>::new(0.0, 0.0, 0.0), Point::<3>::new(2.0, 0.5, 0.1), Point::<3>::new(-1.0, 1.5, 0.7)];
+        let pairs = [Tdoa::new(0, 1, 0.3), Tdoa::new(2, 1, -0.2)];
+        let p = PairProblem { sensors: &sensors, pairs: &pairs };
+        let s = Point::<3>::new(0.4, -1.2, 2.0);
+        let mut rows = Rows(Vec::new());
+        p.accumulate(&s, &mut rows);
+        for k in 0..3 {
+            let h = 1e-6;
+            let mut sp = s;
+            sp[k] += h;
+            let mut sm = s;
+            sm[k] -= h;
+            let mut rp = Rows(Vec::new());
+            let mut rm = Rows(Vec::new());
+            p.accumulate(&sp, &mut rp);
+            p.accumulate(&sm, &mut rm);
+            for (m, row) in rows.0.iter().enumerate() {
+                let fd = (rp.0[m].0 - rm.0[m].0) / (2.0 * h);
+                assert!((fd - row.1[k]).abs() < 1e-7, "{fd} vs {}", row.1[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn noiseless_residual_and_gradient_vanish_at_truth() {
+        let sensors = [Point::<2>::new(0.0, 0.0), Point::<2>::new(3.0, 0.0), Point::<2>::new(0.0, 2.0)];
+        let s = Point::<2>::new(1.1, 0.7);
+        let pairs: Vec<Tdoa> = [(0, 1), (1, 2), (0, 2)]
+            .iter()
+            .map(|&(i, j)| Tdoa::new(i, j, Tdoa::predict(&sensors, i, j, &s)))
+            .collect();
+        let p = PairProblem { sensors: &sensors, pairs: &pairs };
+        let mut acc = DenseAccumulator::new(2, Loss::L2);
+        p.accumulate(&s, &mut acc);
+        assert!(acc.cost < 1e-28 && acc.g.amax() < 1e-14);
+    }
+}
