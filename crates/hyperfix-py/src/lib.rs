@@ -1,1 +1,45 @@
+//! `hyperfix._core`: PyO3 bindings of the pure-Rust `hyperfix` crate.
+//!
+//! Bindings only: convert and validate numpy arrays (in `arrays`), release the GIL around the
+//! work, map core errors to exceptions (in `errors`). No algorithms live here.
+#![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod arrays;
+mod crb;
+mod errors;
+mod locate;
+
+use pyo3::prelude::*;
+
+/// Speed of sound in dry air at `celsius` degrees (m/s).
+#[pyfunction]
+fn speed_of_sound(celsius: f64) -> PyResult<f64> {
+    hyperfix::SpeedOfSound::from_temperature(celsius)
+        .map(|c| c.value())
+        .map_err(errors::to_pyerr)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("InputError", m.py().get_type::<errors::InputError>())?;
+    m.add(
+        "STATUS_NAMES",
+        hyperfix::Status::ALL
+            .iter()
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>(),
+    )?;
+    m.add("METHODS", hyperfix::Method::NAMES.to_vec())?;
+    m.add("LOSSES", hyperfix::Loss::NAMES.to_vec())?;
+    m.add(
+        "SPEED_OF_SOUND_DEFAULT",
+        hyperfix::model::SPEED_OF_SOUND_DEFAULT,
+    )?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(locate::locate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(locate::average_tdoa, m)?)?;
+    m.add_function(wrap_pyfunction!(locate::minimal_reference, m)?)?;
+    m.add_function(wrap_pyfunction!(crb::crb, m)?)?;
+    m.add_function(wrap_pyfunction!(speed_of_sound, m)?)?;
+    Ok(())
+}

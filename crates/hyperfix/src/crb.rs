@@ -60,8 +60,15 @@ fn from_information<const D: usize>(info: SMatrix<f64, D, D>) -> Crb<D> {
             status: Status::Unobservable,
         };
     }
-    let axes: Vec<f64> = order.iter().map(|&k| 1.0 / eig.eigenvalues[k].sqrt()).collect();
-    let matrix = directions * SMatrix::<f64, D, D>::from_diagonal(&nalgebra::SVector::<f64, D>::from_iterator(axes.iter().map(|a| a * a))) * directions.transpose();
+    let axes: Vec<f64> = order
+        .iter()
+        .map(|&k| 1.0 / eig.eigenvalues[k].sqrt())
+        .collect();
+    let matrix = directions
+        * SMatrix::<f64, D, D>::from_diagonal(&nalgebra::SVector::<f64, D>::from_iterator(
+            axes.iter().map(|a| a * a),
+        ))
+        * directions.transpose();
     Crb {
         rmse: matrix.trace().sqrt(),
         matrix: Some(matrix),
@@ -73,12 +80,20 @@ fn from_information<const D: usize>(info: SMatrix<f64, D, D>) -> Crb<D> {
 
 fn check_source<const D: usize>(sensors: &Sensors<D>, source: &Point<D>) -> Result<()> {
     check_finite("source", source.as_slice())?;
-    if let Some(k) = sensors.positions().iter().position(|r| (r - source).norm() < MIN_RANGE) {
-        return Err(Error::invalid("source", format!("{:?}", source.as_slice()), if k == 0 {
-            "coincides with sensor 0; the TDOA gradient is undefined there"
-        } else {
-            "coincides with a sensor; the TDOA gradient is undefined there"
-        }));
+    if let Some(k) = sensors
+        .positions()
+        .iter()
+        .position(|r| (r - source).norm() < MIN_RANGE)
+    {
+        return Err(Error::invalid(
+            "source",
+            format!("{:?}", source.as_slice()),
+            if k == 0 {
+                "coincides with sensor 0; the TDOA gradient is undefined there"
+            } else {
+                "coincides with a sensor; the TDOA gradient is undefined there"
+            },
+        ));
     }
     Ok(())
 }
@@ -87,7 +102,11 @@ fn check_sigma(sigma: f64) -> Result<()> {
     if sigma.is_finite() && sigma > 0.0 {
         Ok(())
     } else {
-        Err(Error::invalid("sigma", sigma, "must be finite and > 0 metres"))
+        Err(Error::invalid(
+            "sigma",
+            sigma,
+            "must be finite and > 0 metres",
+        ))
     }
 }
 
@@ -96,7 +115,12 @@ fn check_sigma(sigma: f64) -> Result<()> {
 /// # Errors
 /// [`Error::InvalidPair`] for a bad pair, [`Error::InvalidParameter`] for `sigma <= 0` or a source
 /// on a sensor, [`Error::NonFinite`] for a non-finite source.
-pub fn crb_pairs<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, pairs: &[(usize, usize)], sigma: f64) -> Result<Crb<D>> {
+pub fn crb_pairs<const D: usize>(
+    sensors: &Sensors<D>,
+    source: &Point<D>,
+    pairs: &[(usize, usize)],
+    sigma: f64,
+) -> Result<Crb<D>> {
     check_sigma(sigma)?;
     check_source(sensors, source)?;
     let mut info = SMatrix::<f64, D, D>::zeros();
@@ -106,10 +130,15 @@ pub fn crb_pairs<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, pairs:
                 index,
                 i,
                 j,
-                reason: if i == j { "i == j" } else { "sensor index out of range" },
+                reason: if i == j {
+                    "i == j"
+                } else {
+                    "sensor index out of range"
+                },
             });
         }
-        let g = unit_and_range(source, &sensors.get(i)).0 - unit_and_range(source, &sensors.get(j)).0;
+        let g =
+            unit_and_range(source, &sensors.get(i)).0 - unit_and_range(source, &sensors.get(j)).0;
         info += g * g.transpose() / (sigma * sigma);
     }
     Ok(from_information(info))
@@ -120,17 +149,29 @@ pub fn crb_pairs<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, pairs:
 ///
 /// # Errors
 /// As [`crb_pairs`]; [`Error::InvalidParameter`] for an out-of-range or repeated member.
-pub fn crb_arrivals<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, members: &[usize], sigma: f64) -> Result<Crb<D>> {
+pub fn crb_arrivals<const D: usize>(
+    sensors: &Sensors<D>,
+    source: &Point<D>,
+    members: &[usize],
+    sigma: f64,
+) -> Result<Crb<D>> {
     check_sigma(sigma)?;
     check_source(sensors, source)?;
     let mut seen = vec![false; sensors.len()];
     for &k in members {
         if k >= sensors.len() || seen[k] {
-            return Err(Error::invalid("members", k, "out of range or repeated sensor index"));
+            return Err(Error::invalid(
+                "members",
+                k,
+                "out of range or repeated sensor index",
+            ));
         }
         seen[k] = true;
     }
-    let u: Vec<Point<D>> = members.iter().map(|&k| unit_and_range(source, &sensors.get(k)).0).collect();
+    let u: Vec<Point<D>> = members
+        .iter()
+        .map(|&k| unit_and_range(source, &sensors.get(k)).0)
+        .collect();
     let mean = u.iter().fold(Point::<D>::zeros(), |a, b| a + b) / (u.len().max(1) as f64);
     let mut info = SMatrix::<f64, D, D>::zeros();
     for uk in &u {
@@ -145,7 +186,13 @@ pub fn crb_arrivals<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, mem
 /// # Errors
 /// [`Error::Shape`] when `q` is not `(m, m)`, [`Error::InvalidParameter`] when it is not SPD or an
 /// index is bad.
-pub fn crb_reference<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, reference: usize, others: &[usize], q: &DMatrix<f64>) -> Result<Crb<D>> {
+pub fn crb_reference<const D: usize>(
+    sensors: &Sensors<D>,
+    source: &Point<D>,
+    reference: usize,
+    others: &[usize],
+    q: &DMatrix<f64>,
+) -> Result<Crb<D>> {
     check_source(sensors, source)?;
     let m = others.len();
     if q.shape() != (m, m) {
@@ -157,13 +204,25 @@ pub fn crb_reference<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, re
     }
     check_finite("q", q.as_slice())?;
     if reference >= sensors.len() || others.iter().any(|&k| k >= sensors.len() || k == reference) {
-        return Err(Error::invalid("others", format!("{others:?}"), "out of range or equal to the reference"));
+        return Err(Error::invalid(
+            "others",
+            format!("{others:?}"),
+            "out of range or equal to the reference",
+        ));
     }
-    let qinv = q.clone().cholesky().ok_or_else(|| Error::invalid("q", "matrix", "not symmetric positive definite"))?.inverse();
+    let qinv = q
+        .clone()
+        .cholesky()
+        .ok_or_else(|| Error::invalid("q", "matrix", "not symmetric positive definite"))?
+        .inverse();
     let u0 = unit_and_range(source, &sensors.get(reference)).0;
-    let g = DMatrix::from_fn(m, D, |k, c| unit_and_range(source, &sensors.get(others[k])).0[c] - u0[c]);
+    let g = DMatrix::from_fn(m, D, |k, c| {
+        unit_and_range(source, &sensors.get(others[k])).0[c] - u0[c]
+    });
     let info_d = g.transpose() * qinv * &g;
-    Ok(from_information(SMatrix::<f64, D, D>::from_fn(|r, c| info_d[(r, c)])))
+    Ok(from_information(SMatrix::<f64, D, D>::from_fn(|r, c| {
+        info_d[(r, c)]
+    })))
 }
 
 /// The CRB of one frame's worth of measurements of all sensors under a noise model: all
@@ -171,11 +230,18 @@ pub fn crb_reference<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, re
 ///
 /// # Errors
 /// As [`crb_pairs`].
-pub fn crb_all<const D: usize>(sensors: &Sensors<D>, source: &Point<D>, sigma: f64, noise: NoiseModel) -> Result<Crb<D>> {
+pub fn crb_all<const D: usize>(
+    sensors: &Sensors<D>,
+    source: &Point<D>,
+    sigma: f64,
+    noise: NoiseModel,
+) -> Result<Crb<D>> {
     let n = sensors.len();
     match noise {
         NoiseModel::Pairs => {
-            let pairs: Vec<(usize, usize)> = (0..n).flat_map(|i| ((i + 1)..n).map(move |j| (i, j))).collect();
+            let pairs: Vec<(usize, usize)> = (0..n)
+                .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
+                .collect();
             crb_pairs(sensors, source, &pairs, sigma)
         }
         NoiseModel::Arrivals => crb_arrivals(sensors, source, &(0..n).collect::<Vec<_>>(), sigma),
@@ -213,16 +279,27 @@ mod tests {
 
     #[test]
     fn unobservable_when_all_sensors_collinear_with_source_far() {
-        let r = vec![Point::<2>::new(0.0, 0.0), Point::<2>::new(1.0, 0.0), Point::<2>::new(2.0, 0.0)];
+        let r = vec![
+            Point::<2>::new(0.0, 0.0),
+            Point::<2>::new(1.0, 0.0),
+            Point::<2>::new(2.0, 0.0),
+        ];
         let sensors = Sensors::new(r).unwrap();
-        let c = crb_all(&sensors, &Point::<2>::new(5.0, 0.0), 0.01, NoiseModel::Pairs).unwrap();
+        let c = crb_all(
+            &sensors,
+            &Point::<2>::new(5.0, 0.0),
+            0.01,
+            NoiseModel::Pairs,
+        )
+        .unwrap();
         assert_eq!(c.status, Status::Unobservable);
         assert!(c.matrix.is_none());
     }
 
     #[test]
     fn bad_sigma_and_source_on_sensor_are_errors() {
-        let sensors = Sensors::new(vec![Point::<2>::new(0.0, 0.0), Point::<2>::new(1.0, 0.0)]).unwrap();
+        let sensors =
+            Sensors::new(vec![Point::<2>::new(0.0, 0.0), Point::<2>::new(1.0, 0.0)]).unwrap();
         assert!(crb_all(&sensors, &Point::<2>::new(0.0, 1.0), 0.0, NoiseModel::Pairs).is_err());
         assert!(crb_all(&sensors, &Point::<2>::new(0.0, 0.0), 0.1, NoiseModel::Pairs).is_err());
     }

@@ -52,7 +52,9 @@ pub mod synth;
 pub use crb::{crb_all, crb_arrivals, crb_pairs, crb_reference, Crb};
 pub use error::{Error, Result};
 pub use estimate::{Estimate, Status};
-pub use estimators::{average_tdoa, locate, locate_batch, AveragedTdoa, LocateOptions, Method, MlFormulation};
+pub use estimators::{
+    average_tdoa, locate, locate_batch, AveragedTdoa, LocateOptions, Method, MlFormulation,
+};
 pub use minimal::{MinimalSolver, PairObs};
 pub use model::{Frames, NoiseModel, Point, Sensors, SignConvention, SpeedOfSound, Tdoa};
 pub use refine::{LmOptions, LmReport, Loss};

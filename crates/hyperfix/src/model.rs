@@ -43,7 +43,11 @@ impl SpeedOfSound {
         if c.is_finite() && c > 0.0 {
             Ok(SpeedOfSound(c))
         } else {
-            Err(Error::invalid("speed_of_sound", c, "must be finite and > 0 m/s"))
+            Err(Error::invalid(
+                "speed_of_sound",
+                c,
+                "must be finite and > 0 m/s",
+            ))
         }
     }
 
@@ -53,7 +57,11 @@ impl SpeedOfSound {
     /// [`Error::InvalidParameter`] below absolute zero or for a non-finite temperature.
     pub fn from_temperature(celsius: f64) -> Result<Self> {
         if !celsius.is_finite() || celsius <= -273.15 {
-            return Err(Error::invalid("temperature", celsius, "must be finite and above -273.15 °C"));
+            return Err(Error::invalid(
+                "temperature",
+                celsius,
+                "must be finite and above -273.15 °C",
+            ));
         }
         Ok(SpeedOfSound(331.3 * (1.0 + celsius / 273.15).sqrt()))
     }
@@ -181,7 +189,11 @@ impl<const D: usize> Sensors<D> {
             });
         }
         check_finite("sensors", flat)?;
-        Self::new(flat.chunks_exact(D).map(Point::<D>::from_column_slice).collect())
+        Self::new(
+            flat.chunks_exact(D)
+                .map(Point::<D>::from_column_slice)
+                .collect(),
+        )
     }
 
     /// Number of sensors.
@@ -313,7 +325,13 @@ impl Frames {
             return Err(Error::Shape {
                 name: "frame offsets",
                 expected: "non-decreasing".into(),
-                got: format!("offsets[{}] = {} > offsets[{}] = {}", k, offsets[k], k + 1, offsets[k + 1]),
+                got: format!(
+                    "offsets[{}] = {} > offsets[{}] = {}",
+                    k,
+                    offsets[k],
+                    k + 1,
+                    offsets[k + 1]
+                ),
             });
         }
         if let Some(s) = &scores {
@@ -326,7 +344,11 @@ impl Frames {
             }
             check_finite("scores", s)?;
         }
-        Ok(Frames { offsets, tdoas, scores })
+        Ok(Frames {
+            offsets,
+            tdoas,
+            scores,
+        })
     }
 
     /// Groups measurements by a per-measurement frame label that is already sorted
@@ -334,7 +356,11 @@ impl Frames {
     ///
     /// # Errors
     /// As [`Frames::new`]; [`Error::Shape`] if `labels` is not sorted or lengths differ.
-    pub fn from_sorted_labels(labels: &[i64], tdoas: Vec<Tdoa>, scores: Option<Vec<f64>>) -> Result<(Self, Vec<i64>)> {
+    pub fn from_sorted_labels(
+        labels: &[i64],
+        tdoas: Vec<Tdoa>,
+        scores: Option<Vec<f64>>,
+    ) -> Result<(Self, Vec<i64>)> {
         if labels.len() != tdoas.len() {
             return Err(Error::Shape {
                 name: "frame labels",
@@ -386,7 +412,9 @@ impl Frames {
 
     /// Scores of frame `k`, if the frames carry scores.
     pub fn scores(&self, k: usize) -> Option<&[f64]> {
-        self.scores.as_ref().map(|s| &s[self.offsets[k]..self.offsets[k + 1]])
+        self.scores
+            .as_ref()
+            .map(|s| &s[self.offsets[k]..self.offsets[k + 1]])
     }
 
     /// All measurements, flat.
@@ -412,7 +440,11 @@ mod tests {
 
     #[test]
     fn predicted_tdoa_is_antisymmetric_and_cycles_sum_to_zero() {
-        let r = [Point::<3>::new(0.0, 0.0, 0.0), Point::<3>::new(1.0, 2.0, 0.5), Point::<3>::new(-1.0, 0.3, 2.0)];
+        let r = [
+            Point::<3>::new(0.0, 0.0, 0.0),
+            Point::<3>::new(1.0, 2.0, 0.5),
+            Point::<3>::new(-1.0, 0.3, 2.0),
+        ];
         let s = Point::<3>::new(0.7, -2.0, 1.1);
         let z01 = Tdoa::predict(&r, 0, 1, &s);
         assert!((z01 + Tdoa::predict(&r, 1, 0, &s)).abs() < 1e-15);
@@ -433,7 +465,11 @@ mod tests {
     fn validation_names_the_bad_measurement() {
         let t = [Tdoa::new(0, 1, 0.1), Tdoa::new(2, 2, 0.0)];
         match validate_tdoas(3, &t) {
-            Err(Error::InvalidPair { index: 1, reason: "i == j", .. }) => {}
+            Err(Error::InvalidPair {
+                index: 1,
+                reason: "i == j",
+                ..
+            }) => {}
             other => panic!("{other:?}"),
         }
         assert!(validate_tdoas(2, &[Tdoa::new(0, 5, 0.1)]).is_err());
@@ -452,7 +488,12 @@ mod tests {
 
     #[test]
     fn sign_conventions() {
-        assert_eq!(SignConvention::parse("j-minus-i").unwrap().to_canonical(0.5), -0.5);
+        assert_eq!(
+            SignConvention::parse("j-minus-i")
+                .unwrap()
+                .to_canonical(0.5),
+            -0.5
+        );
         assert!(SignConvention::parse("x").is_err());
     }
 }

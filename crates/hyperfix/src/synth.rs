@@ -63,12 +63,21 @@ pub fn room12() -> Vec<Point<3>> {
 
 /// Every pair `(i, j)`, `i < j`, of `n` sensors.
 pub fn all_pairs(n: usize) -> Vec<(usize, usize)> {
-    (0..n).flat_map(|i| ((i + 1)..n).map(move |j| (i, j))).collect()
+    (0..n)
+        .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
+        .collect()
 }
 
 /// Noisy TDOAs for `pairs` of a source at `s`: independent `N(0, sigma²)` per pair, or per-sensor
 /// arrival errors (pairs are then their differences).
-pub fn noisy_tdoas<const D: usize>(rng: &mut Rng, sensors: &[Point<D>], s: &Point<D>, pairs: &[(usize, usize)], sigma: f64, noise: NoiseModel) -> Vec<Tdoa> {
+pub fn noisy_tdoas<const D: usize>(
+    rng: &mut Rng,
+    sensors: &[Point<D>],
+    s: &Point<D>,
+    pairs: &[(usize, usize)],
+    sigma: f64,
+    noise: NoiseModel,
+) -> Vec<Tdoa> {
     match noise {
         NoiseModel::Pairs => pairs
             .iter()

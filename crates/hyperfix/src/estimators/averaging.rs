@@ -66,7 +66,11 @@ impl AveragedTdoa {
 /// # Errors
 /// [`Error::Shape`] if `weights` has the wrong length, [`Error::InvalidParameter`] for a weight
 /// that is not finite and positive, [`Error::InvalidPair`] for an index `>= n_sensors` or `i == j`.
-pub fn average_tdoa(n_sensors: usize, pairs: &[Tdoa], weights: Option<&[f64]>) -> Result<Option<AveragedTdoa>> {
+pub fn average_tdoa(
+    n_sensors: usize,
+    pairs: &[Tdoa],
+    weights: Option<&[f64]>,
+) -> Result<Option<AveragedTdoa>> {
     crate::model::validate_tdoas(n_sensors, pairs)?;
     if let Some(w) = weights {
         if w.len() != pairs.len() {
@@ -84,7 +88,11 @@ pub fn average_tdoa(n_sensors: usize, pairs: &[Tdoa], weights: Option<&[f64]>) -
 }
 
 /// [`average_tdoa`] without argument checks (indices must be valid).
-pub(crate) fn average_unchecked(n_sensors: usize, pairs: &[Tdoa], weights: Option<&[f64]>) -> Option<AveragedTdoa> {
+pub(crate) fn average_unchecked(
+    n_sensors: usize,
+    pairs: &[Tdoa],
+    weights: Option<&[f64]>,
+) -> Option<AveragedTdoa> {
     if pairs.is_empty() {
         return None;
     }
@@ -103,7 +111,9 @@ pub(crate) fn average_unchecked(n_sensors: usize, pairs: &[Tdoa], weights: Optio
             best_root = r;
         }
     }
-    let sensors: Vec<usize> = (0..n_sensors).filter(|&s| uf.find(s) == best_root).collect();
+    let sensors: Vec<usize> = (0..n_sensors)
+        .filter(|&s| uf.find(s) == best_root)
+        .collect();
     let k = sensors.len();
     let mut local = vec![usize::MAX; n_sensors];
     for (a, &s) in sensors.iter().enumerate() {
@@ -169,7 +179,12 @@ mod tests {
     fn consistent_tree_is_reproduced_exactly_and_largest_component_used() {
         let v = [1.0, 0.5, -0.25, 2.0, 0.0, 0.7];
         // component {0,1,2,3} as a chain; component {4,5} separate
-        let pairs = [Tdoa::new(0, 1, v[0] - v[1]), Tdoa::new(2, 1, v[2] - v[1]), Tdoa::new(3, 2, v[3] - v[2]), Tdoa::new(4, 5, v[4] - v[5])];
+        let pairs = [
+            Tdoa::new(0, 1, v[0] - v[1]),
+            Tdoa::new(2, 1, v[2] - v[1]),
+            Tdoa::new(3, 2, v[3] - v[2]),
+            Tdoa::new(4, 5, v[4] - v[5]),
+        ];
         let avg = average_tdoa(6, &pairs, None).unwrap().unwrap();
         assert_eq!(avg.sensors, vec![0, 1, 2, 3]);
         for a in 0..4 {
@@ -181,7 +196,9 @@ mod tests {
 
     #[test]
     fn pair_noise_covariance_is_laplacian_pseudoinverse() {
-        let pairs: Vec<Tdoa> = (0..5).flat_map(|i| ((i + 1)..5).map(move |j| Tdoa::new(i, j, 0.0))).collect();
+        let pairs: Vec<Tdoa> = (0..5)
+            .flat_map(|i| ((i + 1)..5).map(move |j| Tdoa::new(i, j, 0.0)))
+            .collect();
         let avg = average_tdoa(5, &pairs, None).unwrap().unwrap();
         let c = avg.covariance(NoiseModel::Pairs);
         // complete graph: L⁺ = (I - 11ᵀ/k)/k

@@ -38,7 +38,10 @@ fn reflection<const D: usize>(a: &Point<D>, b: &Point<D>) -> SMatrix<f64, D, D> 
 }
 
 /// Chan-Ho. Needs `D + 2` sensors. `q` is the covariance of `rv.d` up to a scale.
-pub(crate) fn solve<const D: usize>(rv: &RefVector<D>, q: &DMatrix<f64>) -> Result<ChanHoSolution<D>, Status> {
+pub(crate) fn solve<const D: usize>(
+    rv: &RefVector<D>,
+    q: &DMatrix<f64>,
+) -> Result<ChanHoSolution<D>, Status> {
     let m = rv.d.len();
     if m < D + 1 {
         return Err(Status::Underdetermined);
@@ -64,7 +67,9 @@ pub(crate) fn solve<const D: usize>(rv: &RefVector<D>, q: &DMatrix<f64>) -> Resu
         let mut w = q_inv.clone();
         if pass > 0 {
             let x = Point::<D>::from_iterator(zeta.iter().take(D).copied());
-            let binv: Vec<f64> = (0..m).map(|k| 1.0 / ((rv.pos[k] - rv.r0) - x).norm().max(MIN_DIST)).collect();
+            let binv: Vec<f64> = (0..m)
+                .map(|k| 1.0 / ((rv.pos[k] - rv.r0) - x).norm().max(MIN_DIST))
+                .collect();
             for a in 0..m {
                 for b in 0..m {
                     w[(a, b)] *= binv[a] * binv[b];
@@ -83,7 +88,11 @@ pub(crate) fn solve<const D: usize>(rv: &RefVector<D>, q: &DMatrix<f64>) -> Resu
     let x1 = Point::<D>::from_iterator(zeta.iter().take(D).copied());
     let r1 = zeta[D];
     let stage1 = rv.r0 + x1;
-    let scale = 1.0 + rv.pos.iter().map(|p| (p - rv.r0).norm()).fold(0.0, f64::max);
+    let scale = 1.0
+        + rv.pos
+            .iter()
+            .map(|p| (p - rv.r0).norm())
+            .fold(0.0, f64::max);
     if x1.norm() < STAGE2_MIN_X * scale || r1.abs() < STAGE2_MIN_X * scale {
         return Ok(ChanHoSolution {
             position: stage1,
@@ -142,5 +151,8 @@ pub(crate) fn solve<const D: usize>(rv: &RefVector<D>, q: &DMatrix<f64>) -> Resu
             note: Some("chan-ho: Stage 2 not finite; Stage 1 returned"),
         });
     }
-    Ok(ChanHoSolution { position: rv.r0 + x2, note })
+    Ok(ChanHoSolution {
+        position: rv.r0 + x2,
+        note,
+    })
 }

@@ -23,9 +23,18 @@ impl<const D: usize> Context<D> {
         let n = raw.len() as f64;
         let centre = raw.iter().fold(Point::<D>::zeros(), |a, p| a + p) / n;
         let spread = raw.iter().map(|p| (p - centre).amax()).fold(0.0, f64::max);
-        let scale = if spread > 0.0 && spread.is_finite() { spread } else { 1.0 };
+        let scale = if spread > 0.0 && spread.is_finite() {
+            spread
+        } else {
+            1.0
+        };
         let sensors = raw.iter().map(|p| (p - centre) / scale).collect();
-        Context { centre, scale, sensors, raw }
+        Context {
+            centre,
+            scale,
+            sensors,
+            raw,
+        }
     }
 
     pub fn to_normalized(&self, p: &Point<D>) -> Point<D> {
@@ -112,8 +121,14 @@ impl<const D: usize> RefVector<D> {
             Some(avg) => {
                 let c = avg.covariance(self.noise);
                 let r = avg.local(self.reference).unwrap_or(0);
-                let loc: Vec<usize> = self.others.iter().map(|&s| avg.local(s).unwrap_or(0)).collect();
-                DMatrix::from_fn(m, m, |a, b| c[(loc[a], loc[b])] - c[(loc[a], r)] - c[(r, loc[b])] + c[(r, r)])
+                let loc: Vec<usize> = self
+                    .others
+                    .iter()
+                    .map(|&s| avg.local(s).unwrap_or(0))
+                    .collect();
+                DMatrix::from_fn(m, m, |a, b| {
+                    c[(loc[a], loc[b])] - c[(loc[a], r)] - c[(r, loc[b])] + c[(r, r)]
+                })
             }
         }
     }
@@ -171,10 +186,16 @@ pub(crate) fn reference_vector<const D: usize>(
             r
         }
         None => {
-            let centroid = avg.sensors.iter().fold(Point::<D>::zeros(), |a, &s| a + ctx.sensors[s]) / avg.sensors.len() as f64;
-            *avg.sensors
+            let centroid = avg
+                .sensors
                 .iter()
-                .min_by(|&&a, &&b| (ctx.sensors[a] - centroid).norm().total_cmp(&(ctx.sensors[b] - centroid).norm()))?
+                .fold(Point::<D>::zeros(), |a, &s| a + ctx.sensors[s])
+                / avg.sensors.len() as f64;
+            *avg.sensors.iter().min_by(|&&a, &&b| {
+                (ctx.sensors[a] - centroid)
+                    .norm()
+                    .total_cmp(&(ctx.sensors[b] - centroid).norm())
+            })?
         }
     };
     let rl = avg.local(r)?;
@@ -204,7 +225,12 @@ mod tests {
 
     #[test]
     fn selection_keeps_best_score_per_pair() {
-        let t = [Tdoa::new(0, 1, 0.1), Tdoa::new(1, 0, 0.2), Tdoa::new(2, 1, 0.3), Tdoa::new(0, 1, 0.4)];
+        let t = [
+            Tdoa::new(0, 1, 0.1),
+            Tdoa::new(1, 0, 0.2),
+            Tdoa::new(2, 1, 0.3),
+            Tdoa::new(0, 1, 0.4),
+        ];
         let sel = select_hypotheses(&t, Some(&[0.5, 0.9, 0.1, 0.2]), 2.0);
         assert_eq!(sel.rows, vec![1, 2]);
         assert_eq!(sel.pairs[0], Tdoa::new(0, 1, -0.1));

@@ -45,7 +45,14 @@ pub enum Method {
 
 impl Method {
     /// Every method, in the order of the docs.
-    pub const ALL: [Method; 6] = [Method::Spherical, Method::Srls, Method::ChanHo, Method::Plane, Method::Minimal, Method::Ml];
+    pub const ALL: [Method; 6] = [
+        Method::Spherical,
+        Method::Srls,
+        Method::ChanHo,
+        Method::Plane,
+        Method::Minimal,
+        Method::Ml,
+    ];
     /// Their names.
     pub const NAMES: [&'static str; 6] = ["spherical", "srls", "chan-ho", "plane", "minimal", "ml"];
 
@@ -244,7 +251,15 @@ pub fn locate_batch<const D: usize>(
     let ctx = Context::new(sensors);
     Ok((0..frames.len())
         .into_par_iter()
-        .map(|k| locate_in(&ctx, frames.tdoas(k), frames.scores(k), opts, starts.map(|s| s[k])))
+        .map(|k| {
+            locate_in(
+                &ctx,
+                frames.tdoas(k),
+                frames.scores(k),
+                opts,
+                starts.map(|s| s[k]),
+            )
+        })
         .collect())
 }
 
@@ -271,7 +286,9 @@ fn locate_in<const D: usize>(
     if component_size(ctx.sensors.len(), &sel.pairs) < opts.method.min_sensors(D) {
         return Estimate::failed(Status::Underdetermined);
     }
-    let rv = || reference_vector(ctx, &sel.pairs, opts.reference, opts.noise).ok_or(Status::Underdetermined);
+    let rv = || {
+        reference_vector(ctx, &sel.pairs, opts.reference, opts.noise).ok_or(Status::Underdetermined)
+    };
     let outcome: std::result::Result<Solved<D>, Status> = match opts.method {
         Method::Spherical => rv().and_then(|rv| spherical::solve(&rv)).map(Solved::plain),
         Method::Srls => rv().and_then(|rv| srls::solve(&rv)).map(|s| Solved {
@@ -319,15 +336,22 @@ impl<const D: usize> Solved<D> {
     }
 }
 
-fn solve_plane<const D: usize>(ctx: &Context<D>, sel: &Selected) -> std::result::Result<Solved<D>, Status> {
-    let avg = averaging::average_unchecked(ctx.sensors.len(), &sel.pairs, None).ok_or(Status::Underdetermined)?;
+fn solve_plane<const D: usize>(
+    ctx: &Context<D>,
+    sel: &Selected,
+) -> std::result::Result<Solved<D>, Status> {
+    let avg = averaging::average_unchecked(ctx.sensors.len(), &sel.pairs, None)
+        .ok_or(Status::Underdetermined)?;
     let pos: Vec<Point<D>> = avg.sensors.iter().map(|&s| ctx.sensors[s]).collect();
     plane::solve(&pos, &avg.v).map(Solved::plain)
 }
 
 /// Sum of squared pair residuals in normalised units.
 fn pair_cost<const D: usize>(ctx: &Context<D>, pairs: &[Tdoa], s: &Point<D>) -> f64 {
-    pairs.iter().map(|t| t.residual(&ctx.sensors, s).powi(2)).sum()
+    pairs
+        .iter()
+        .map(|t| t.residual(&ctx.sensors, s).powi(2))
+        .sum()
 }
 
 /// Candidates of the minimal solver on the first `D` entries of the reference vector; the
@@ -340,7 +364,11 @@ fn minimal_candidates<const D: usize>(rv: &RefVector<D>) -> Vec<Point<D>> {
     out
 }
 
-fn solve_minimal<const D: usize>(ctx: &Context<D>, sel: &Selected, rv: &RefVector<D>) -> std::result::Result<Solved<D>, Status> {
+fn solve_minimal<const D: usize>(
+    ctx: &Context<D>,
+    sel: &Selected,
+    rv: &RefVector<D>,
+) -> std::result::Result<Solved<D>, Status> {
     let cands = minimal_candidates(rv);
     let best = cands
         .iter()
@@ -355,7 +383,12 @@ fn solve_minimal<const D: usize>(ctx: &Context<D>, sel: &Selected, rv: &RefVecto
 
 /// ML starts: the user's start, else the first closed form that succeeds (SR-LS, Chan-Ho,
 /// spherical, plane), else every minimal candidate.
-fn ml_starts<const D: usize>(ctx: &Context<D>, sel: &Selected, rv: Option<&RefVector<D>>, start: Option<Point<D>>) -> Vec<Point<D>> {
+fn ml_starts<const D: usize>(
+    ctx: &Context<D>,
+    sel: &Selected,
+    rv: Option<&RefVector<D>>,
+    start: Option<Point<D>>,
+) -> Vec<Point<D>> {
     if let Some(s) = start {
         return vec![ctx.to_normalized(&s)];
     }
@@ -402,7 +435,15 @@ fn solve_ml<const D: usize>(
     };
     for s0 in starts {
         let (s, rep) = match &reference_parts {
-            None => lm(&PairProblem { sensors: &ctx.sensors, pairs: &sel.pairs }, s0, loss, &opts.lm),
+            None => lm(
+                &PairProblem {
+                    sensors: &ctx.sensors,
+                    pairs: &sel.pairs,
+                },
+                s0,
+                loss,
+                &opts.lm,
+            ),
             Some((rv, l)) => lm(
                 &ReferenceCovProblem {
                     reference: rv.r0,
@@ -431,7 +472,13 @@ fn solve_ml<const D: usize>(
 }
 
 /// Residuals, cost and covariance in metres.
-fn finish<const D: usize>(ctx: &Context<D>, tdoas: &[Tdoa], sel: &Selected, solved: Solved<D>, opts: &LocateOptions) -> Estimate<D> {
+fn finish<const D: usize>(
+    ctx: &Context<D>,
+    tdoas: &[Tdoa],
+    sel: &Selected,
+    solved: Solved<D>,
+    opts: &LocateOptions,
+) -> Estimate<D> {
     let s = ctx.to_metres(&solved.position);
     if !s.iter().all(|v| v.is_finite()) {
         return Estimate::failed(Status::Degenerate);
@@ -484,7 +531,10 @@ pub(crate) fn covariance<const D: usize>(
             let mut members: Vec<usize> = pairs.iter().flat_map(|t| [t.i, t.j]).collect();
             members.sort_unstable();
             members.dedup();
-            let u: Vec<Point<D>> = members.iter().map(|&k| unit_and_range(s, &sensors[k]).0).collect();
+            let u: Vec<Point<D>> = members
+                .iter()
+                .map(|&k| unit_and_range(s, &sensors[k]).0)
+                .collect();
             let mean = u.iter().fold(Point::<D>::zeros(), |a, b| a + b) / u.len() as f64;
             for uk in &u {
                 let g = uk - mean;
@@ -494,7 +544,11 @@ pub(crate) fn covariance<const D: usize>(
             match sigma {
                 Some(sg) => sg * sg,
                 None if dof > 0.0 => {
-                    let rp: Vec<Tdoa> = pairs.iter().zip(residuals).map(|(t, e)| Tdoa::new(t.i, t.j, *e)).collect();
+                    let rp: Vec<Tdoa> = pairs
+                        .iter()
+                        .zip(residuals)
+                        .map(|(t, e)| Tdoa::new(t.i, t.j, *e))
+                        .collect();
                     let avg = averaging::average_unchecked(sensors.len(), &rp, None)?;
                     avg.v.iter().map(|v| v * v).sum::<f64>() / dof
                 }

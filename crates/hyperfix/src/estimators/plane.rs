@@ -38,7 +38,8 @@ pub(crate) fn solve<const D: usize>(pos: &[Point<D>], v: &[f64]) -> Result<Point
                 if len < MIN_NORMAL {
                     continue;
                 }
-                let rhs = 0.5 * (dpq * dqw * dwp + dqw * norms[p] + dwp * norms[q] + dpq * norms[w]);
+                let rhs =
+                    0.5 * (dpq * dqw * dwp + dqw * norms[p] + dwp * norms[q] + dpq * norms[w]);
                 for c in 0..D {
                     a[(n, c)] = coef[c] / len;
                 }

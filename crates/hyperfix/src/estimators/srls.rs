@@ -122,7 +122,9 @@ pub(crate) fn solve<const D: usize>(rv: &RefVector<D>) -> Result<SrlsSolution<D>
             if !(next > lo && next < hi) || !next.is_finite() {
                 next = 0.5 * (lo + hi);
             }
-            if (next - lambda).abs() <= 1e-15 * (1.0 + lambda.abs()) || hi - lo <= 1e-15 * (1.0 + lambda.abs()) {
+            if (next - lambda).abs() <= 1e-15 * (1.0 + lambda.abs())
+                || hi - lo <= 1e-15 * (1.0 + lambda.abs())
+            {
                 lambda = next;
                 break;
             }
@@ -145,7 +147,13 @@ pub(crate) fn solve<const D: usize>(rv: &RefVector<D>) -> Result<SrlsSolution<D>
     let mu_abs = mu.amax();
     let mu_n: Vec<f64> = mu
         .iter()
-        .map(|&m| if m.abs() < MU_ZERO * mu_abs { 0.0 } else { m / mu_abs })
+        .map(|&m| {
+            if m.abs() < MU_ZERO * mu_abs {
+                0.0
+            } else {
+                m / mu_abs
+            }
+        })
         .collect();
     // numerator(λ') = Σ_k μ_k g̃_k² Π_{l≠k} (1 + λ' μ'_l)²,  λ = λ' / |μ|max
     let mut num = vec![0.0];

@@ -52,7 +52,12 @@ impl<const D: usize> MinimalSolver<D> for ReferenceSolver {
 
 /// Solves the reference minimal case from the reference position, the `D` other sensors and
 /// `d_k = D_k - D_ref` (m). Clears `out` and pushes 0, 1 or 2 solutions.
-pub fn solve_reference_into<const D: usize>(r0: &Point<D>, others: &[Point<D>], d: &[f64], out: &mut Vec<Point<D>>) {
+pub fn solve_reference_into<const D: usize>(
+    r0: &Point<D>,
+    others: &[Point<D>],
+    d: &[f64],
+    out: &mut Vec<Point<D>>,
+) {
     out.clear();
     if others.len() != D || d.len() != D || d.iter().any(|v| !v.is_finite()) {
         return;
@@ -92,7 +97,11 @@ pub fn solve_reference_into<const D: usize>(r0: &Point<D>, others: &[Point<D>], 
         }
         let x = p + q * r;
         let s = r0 + x * scale;
-        if s.iter().all(|v| v.is_finite()) && !out.iter().any(|o: &Point<D>| (o - s).norm() <= 1e-12 * scale) {
+        if s.iter().all(|v| v.is_finite())
+            && !out
+                .iter()
+                .any(|o: &Point<D>| (o - s).norm() <= 1e-12 * scale)
+        {
             out.push(s);
         }
     }
@@ -106,7 +115,9 @@ mod tests {
 
     fn check<const D: usize>(seed: u64) -> bool {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-        let r: Vec<Point<D>> = (0..=D).map(|_| Point::<D>::from_fn(|_, _| rng.random_range(-5.0..5.0))).collect();
+        let r: Vec<Point<D>> = (0..=D)
+            .map(|_| Point::<D>::from_fn(|_, _| rng.random_range(-5.0..5.0)))
+            .collect();
         let s = Point::<D>::from_fn(|_, _| rng.random_range(-8.0..8.0));
         let sample: Vec<PairObs<D>> = (1..=D)
             .map(|k| PairObs {
@@ -122,7 +133,8 @@ mod tests {
                 assert!(p.residual(sol).abs() < 1e-7, "residual {}", p.residual(sol));
             }
         }
-        out.iter().any(|sol| (sol - s).norm() < 1e-6 * s.norm().max(1.0))
+        out.iter()
+            .any(|sol| (sol - s).norm() < 1e-6 * s.norm().max(1.0))
     }
 
     #[test]
@@ -137,7 +149,11 @@ mod tests {
     #[test]
     fn coplanar_sensors_give_no_solution() {
         let r0 = Point::<3>::zeros();
-        let others = [Point::<3>::new(1.0, 0.0, 0.0), Point::<3>::new(0.0, 1.0, 0.0), Point::<3>::new(1.0, 1.0, 0.0)];
+        let others = [
+            Point::<3>::new(1.0, 0.0, 0.0),
+            Point::<3>::new(0.0, 1.0, 0.0),
+            Point::<3>::new(1.0, 1.0, 0.0),
+        ];
         let mut out = Vec::new();
         solve_reference_into(&r0, &others, &[0.1, 0.2, 0.3], &mut out);
         assert!(out.is_empty());

@@ -155,7 +155,12 @@ const DAMPING_MIN: f64 = 1e-12;
 /// Minimises `sum loss.rho(e_k)`; each iteration rebuilds the IRLS weights at the current point,
 /// so truncated and L1 losses work by iteratively reweighted least squares. A step is accepted only
 /// when it lowers `sum rho`. Never panics: a singular system raises the damping.
-pub fn lm<P: LeastSquaresProblem>(problem: &P, x0: P::Params, loss: Loss, opt: &LmOptions) -> (P::Params, LmReport) {
+pub fn lm<P: LeastSquaresProblem>(
+    problem: &P,
+    x0: P::Params,
+    loss: Loss,
+    opt: &LmOptions,
+) -> (P::Params, LmReport) {
     let n = problem.num_params();
     let mut acc = DenseAccumulator::new(n, loss);
     let mut x = x0;
@@ -262,7 +267,10 @@ mod tests {
         let p = ExpFit { t, y };
         let (x, rep) = lm(&p, [1.0, 0.0], Loss::L2, &LmOptions::default());
         assert!(rep.converged);
-        assert!((x[0] - 2.5).abs() < 1e-8 && (x[1] + 1.3).abs() < 1e-8, "{x:?}");
+        assert!(
+            (x[0] - 2.5).abs() < 1e-8 && (x[1] + 1.3).abs() < 1e-8,
+            "{x:?}"
+        );
         assert!(rep.cost < 1e-20);
     }
 
@@ -272,7 +280,15 @@ mod tests {
         let mut y: Vec<f64> = t.iter().map(|t| 2.5 * (-1.3 * t).exp()).collect();
         y[7] += 50.0;
         let p = ExpFit { t, y };
-        let (x, _) = lm(&p, [2.4, -1.2], Loss::TruncatedL2(0.5), &LmOptions::default());
-        assert!((x[0] - 2.5).abs() < 1e-8 && (x[1] + 1.3).abs() < 1e-8, "{x:?}");
+        let (x, _) = lm(
+            &p,
+            [2.4, -1.2],
+            Loss::TruncatedL2(0.5),
+            &LmOptions::default(),
+        );
+        assert!(
+            (x[0] - 2.5).abs() < 1e-8 && (x[1] + 1.3).abs() < 1e-8,
+            "{x:?}"
+        );
     }
 }

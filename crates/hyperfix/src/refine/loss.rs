@@ -50,8 +50,16 @@ impl Loss {
         let need = |s: Option<f64>| -> Result<f64> {
             match s {
                 Some(k) if k.is_finite() && k > 0.0 => Ok(k),
-                Some(k) => Err(Error::invalid("loss_scale", k, "must be finite and > 0 metres")),
-                None => Err(Error::invalid("loss_scale", "none", "this loss needs a scale in metres")),
+                Some(k) => Err(Error::invalid(
+                    "loss_scale",
+                    k,
+                    "must be finite and > 0 metres",
+                )),
+                None => Err(Error::invalid(
+                    "loss_scale",
+                    "none",
+                    "this loss needs a scale in metres",
+                )),
             }
         };
         match name.to_ascii_lowercase().as_str() {
@@ -198,7 +206,11 @@ mod tests {
                 let h = 1e-7;
                 let drho = (loss.rho(e + h) - loss.rho(e - h)) / (2.0 * h);
                 let w = loss.weight(e);
-                assert!((drho - 2.0 * e * w).abs() < 1e-5, "{loss:?} at {e}: {drho} vs {}", 2.0 * e * w);
+                assert!(
+                    (drho - 2.0 * e * w).abs() < 1e-5,
+                    "{loss:?} at {e}: {drho} vs {}",
+                    2.0 * e * w
+                );
             }
         }
     }
@@ -206,7 +218,10 @@ mod tests {
     #[test]
     fn parse_names_and_reject_unknown() {
         assert_eq!("huber:0.1".parse::<Loss>().unwrap(), Loss::Huber(0.1));
-        assert_eq!(Loss::from_name("truncated-l2", Some(0.2)).unwrap(), Loss::TruncatedL2(0.2));
+        assert_eq!(
+            Loss::from_name("truncated-l2", Some(0.2)).unwrap(),
+            Loss::TruncatedL2(0.2)
+        );
         assert!(Loss::from_name("huber", None).is_err());
         assert!(Loss::from_name("tl1", Some(-1.0)).is_err());
         assert!(Loss::from_name("l3", None).is_err());

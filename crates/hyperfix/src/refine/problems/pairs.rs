@@ -72,9 +72,16 @@ mod tests {
 
     #[test]
     fn jacobian_matches_finite_differences() {
-        let sensors = [Point::<3>::new(0.0, 0.0, 0.0), Point::<3>::new(2.0, 0.5, 0.1), Point::<3>::new(-1.0, 1.5, 0.7)];
+        let sensors = [
+            Point::<3>::new(0.0, 0.0, 0.0),
+            Point::<3>::new(2.0, 0.5, 0.1),
+            Point::<3>::new(-1.0, 1.5, 0.7),
+        ];
         let pairs = [Tdoa::new(0, 1, 0.3), Tdoa::new(2, 1, -0.2)];
-        let p = PairProblem { sensors: &sensors, pairs: &pairs };
+        let p = PairProblem {
+            sensors: &sensors,
+            pairs: &pairs,
+        };
         let s = Point::<3>::new(0.4, -1.2, 2.0);
         let mut rows = Rows(Vec::new());
         p.accumulate(&s, &mut rows);
@@ -97,13 +104,20 @@ mod tests {
 
     #[test]
     fn noiseless_residual_and_gradient_vanish_at_truth() {
-        let sensors = [Point::<2>::new(0.0, 0.0), Point::<2>::new(3.0, 0.0), Point::<2>::new(0.0, 2.0)];
+        let sensors = [
+            Point::<2>::new(0.0, 0.0),
+            Point::<2>::new(3.0, 0.0),
+            Point::<2>::new(0.0, 2.0),
+        ];
         let s = Point::<2>::new(1.1, 0.7);
         let pairs: Vec<Tdoa> = [(0, 1), (1, 2), (0, 2)]
             .iter()
             .map(|&(i, j)| Tdoa::new(i, j, Tdoa::predict(&sensors, i, j, &s)))
             .collect();
-        let p = PairProblem { sensors: &sensors, pairs: &pairs };
+        let p = PairProblem {
+            sensors: &sensors,
+            pairs: &pairs,
+        };
         let mut acc = DenseAccumulator::new(2, Loss::L2);
         p.accumulate(&s, &mut acc);
         assert!(acc.cost < 1e-28 && acc.g.amax() < 1e-14);

@@ -1,0 +1,102 @@
+//! Bindings of `hyperfix::crb`.
+
+use crate::arrays;
+use crate::errors::{input_error, to_pyerr};
+use hyperfix::{Crb, NoiseModel, Point};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+fn to_dict<'py, const D: usize>(py: Python<'py>, c: &Crb<D>) -> PyResult<Bound<'py, PyDict>> {
+    let mut m = Array2::<f64>::from_elem((D, D), f64::INFINITY);
+    if let Some(mat) = c.matrix {
+        for a in 0..D {
+            for b in 0..D {
+                m[(a, b)] = mat[(a, b)];
+            }
+        }
+    }
+    let dirs = Array2::from_shape_fn((D, D), |(a, b)| c.directions[(a, b)]);
+    let d = PyDict::new(py);
+    d.set_item("matrix", m.into_pyarray(py))?;
+    d.set_item("rmse", c.rmse)?;
+    d.set_item("axes", Array1::from_vec(c.axes.clone()).into_pyarray(py))?;
+    d.set_item("directions", dirs.into_pyarray(py))?;
+    d.set_item("status", c.status.as_str())?;
+    Ok(d)
+}
+
+fn crb_impl<'py, const D: usize>(
+    py: Python<'py>,
+    sensors: &PyReadonlyArray2<'py, f64>,
+    source: &[f64],
+    sigma: f64,
+    noise: NoiseModel,
+    pairs: Option<&PyReadonlyArray2<'py, i64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = arrays::sensors::<D>(sensors)?;
+    if source.len() != D {
+        return Err(input_error(format!(
+            "source: expected {D} coordinates (the sensors are {D}-D), got {}",
+            source.len()
+        )));
+    }
+    let src = Point::<D>::from_column_slice(source);
+    let c = match (pairs, noise) {
+        (Some(p), NoiseModel::Pairs) => {
+            if p.shape()[1] != 2 {
+                return Err(input_error(format!(
+                    "pairs: expected shape (P, 2), got {:?}",
+                    p.shape()
+                )));
+            }
+            let flat: Vec<i64> = p.as_array().iter().copied().collect();
+            if let Some(k) = flat.iter().position(|&v| v < 0) {
+                return Err(input_error(format!(
+                    "pairs[{}, {}] is negative",
+                    k / 2,
+                    k % 2
+                )));
+            }
+            let pr: Vec<(usize, usize)> = flat
+                .chunks_exact(2)
+                .map(|c| (c[0] as usize, c[1] as usize))
+                .collect();
+            hyperfix::crb_pairs(&s, &src, &pr, sigma)
+        }
+        (Some(p), NoiseModel::Arrivals) => {
+            let mut members: Vec<usize> = p
+                .as_array()
+                .iter()
+                .filter(|&&v| v >= 0)
+                .map(|&v| v as usize)
+                .collect();
+            members.sort_unstable();
+            members.dedup();
+            hyperfix::crb_arrivals(&s, &src, &members, sigma)
+        }
+        (None, n) => hyperfix::crb_all(&s, &src, sigma, n),
+    }
+    .map_err(to_pyerr)?;
+    to_dict(py, &c)
+}
+
+/// Cramér-Rao bound of a source position. See `hyperfix.crb`.
+#[pyfunction]
+#[pyo3(signature = (sensors, source, sigma, *, noise="pairs", pairs=None))]
+pub fn crb<'py>(
+    py: Python<'py>,
+    sensors: PyReadonlyArray2<'py, f64>,
+    source: PyReadonlyArray1<'py, f64>,
+    sigma: f64,
+    noise: &str,
+    pairs: Option<PyReadonlyArray2<'py, i64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let noise = NoiseModel::parse(noise).map_err(to_pyerr)?;
+    let src = arrays::vec1(&source);
+    match arrays::dimension(&sensors)? {
+        2 => crb_impl::<2>(py, &sensors, &src, sigma, noise, pairs.as_ref()),
+        _ => crb_impl::<3>(py, &sensors, &src, sigma, noise, pairs.as_ref()),
+    }
+}

@@ -1,0 +1,274 @@
+//! Bindings of `hyperfix::estimators`: batch localisation, TDOA averaging, the minimal solver.
+
+use crate::arrays::{self, with_threads};
+use crate::errors::{input_error, to_pyerr};
+use hyperfix::{
+    Estimate, LmOptions, LocateOptions, Loss, Method, MlFormulation, NoiseModel, Point,
+};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+#[allow(clippy::too_many_arguments)]
+fn options(
+    method: &str,
+    loss: &str,
+    loss_scale: Option<f64>,
+    reference: Option<i64>,
+    noise: &str,
+    sigma: Option<f64>,
+    formulation: &str,
+    max_iterations: usize,
+) -> PyResult<LocateOptions> {
+    let reference = match reference {
+        Some(r) if r < 0 => {
+            return Err(input_error(format!("reference: negative sensor index {r}")))
+        }
+        Some(r) => Some(r as usize),
+        None => None,
+    };
+    Ok(LocateOptions {
+        method: method.parse::<Method>().map_err(to_pyerr)?,
+        reference,
+        noise: NoiseModel::parse(noise).map_err(to_pyerr)?,
+        sigma,
+        loss: Loss::from_name(loss, loss_scale).map_err(to_pyerr)?,
+        formulation: formulation.parse::<MlFormulation>().map_err(to_pyerr)?,
+        lm: LmOptions {
+            max_iterations,
+            ..LmOptions::default()
+        },
+    })
+}
+
+/// Struct-of-arrays view of many estimates, as a dict of numpy arrays.
+fn batch_to_dict<'py, const D: usize>(
+    py: Python<'py>,
+    est: &[Estimate<D>],
+    n_meas: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let f = est.len();
+    let mut pos = Array2::<f64>::from_elem((f, D), f64::NAN);
+    let mut cov = Array3::<f64>::from_elem((f, D, D), f64::NAN);
+    let mut cost = Array1::<f64>::from_elem(f, f64::NAN);
+    let mut status = Array1::<u8>::zeros(f);
+    let mut iterations = Array1::<i64>::zeros(f);
+    let mut n_used = Array1::<i64>::zeros(f);
+    let mut residuals = Array1::<f64>::from_elem(n_meas, f64::NAN);
+    let mut n_candidates = Array1::<i64>::zeros(f);
+    let mut notes: Vec<String> = Vec::with_capacity(f);
+    for (k, e) in est.iter().enumerate() {
+        if let Some(p) = e.position {
+            for c in 0..D {
+                pos[(k, c)] = p[c];
+            }
+        }
+        if let Some(cv) = e.covariance {
+            for a in 0..D {
+                for b in 0..D {
+                    cov[(k, a, b)] = cv[(a, b)];
+                }
+            }
+        }
+        cost[k] = e.cost;
+        status[k] = e.status as u8;
+        iterations[k] = e.iterations as i64;
+        n_used[k] = e.n_used as i64;
+        n_candidates[k] = e.candidates.len() as i64;
+        notes.push(e.note.unwrap_or("").to_string());
+    }
+    let d = PyDict::new(py);
+    d.set_item("position", pos.into_pyarray(py))?;
+    d.set_item("covariance", cov.into_pyarray(py))?;
+    d.set_item("cost", cost.into_pyarray(py))?;
+    d.set_item("status", status.into_pyarray(py))?;
+    d.set_item("iterations", iterations.into_pyarray(py))?;
+    d.set_item("n_used", n_used.into_pyarray(py))?;
+    d.set_item("n_candidates", n_candidates.into_pyarray(py))?;
+    d.set_item("notes", notes)?;
+    // Residuals are per input measurement, frames contiguous in input order.
+    let mut at = 0;
+    for e in est {
+        let n = e.residuals.len();
+        for (k, r) in e.residuals.iter().enumerate() {
+            residuals[at + k] = *r;
+        }
+        at += n;
+    }
+    d.set_item("residuals", residuals.into_pyarray(py))?;
+    Ok(d)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_batch<'py, const D: usize>(
+    py: Python<'py>,
+    sensors: &PyReadonlyArray2<'py, f64>,
+    offsets: &PyReadonlyArray1<'py, i64>,
+    i: &PyReadonlyArray1<'py, i64>,
+    j: &PyReadonlyArray1<'py, i64>,
+    z: &PyReadonlyArray1<'py, f64>,
+    scores: Option<&PyReadonlyArray1<'py, f64>>,
+    starts: Option<&PyReadonlyArray2<'py, f64>>,
+    opts: LocateOptions,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = arrays::sensors::<D>(sensors)?;
+    let t = arrays::tdoas(i, j, z)?;
+    let n_meas = t.len();
+    let fr = arrays::frames(offsets, t, scores.map(arrays::vec1))?;
+    let st: Option<Vec<Point<D>>> = starts
+        .map(|a| arrays::points::<D>("starts", a))
+        .transpose()?;
+    let out = py.detach(|| {
+        with_threads(threads, || {
+            hyperfix::locate_batch(&s, &fr, &opts, st.as_deref())
+        })
+    })?;
+    let est = out.map_err(to_pyerr)?;
+    // Residual slots of failed frames: pad so the flat array lines up with the input.
+    let mut padded = Vec::with_capacity(est.len());
+    for (k, mut e) in est.into_iter().enumerate() {
+        if e.residuals.is_empty() {
+            e.residuals = vec![f64::NAN; fr.tdoas(k).len()];
+        }
+        padded.push(e);
+    }
+    batch_to_dict(py, &padded, n_meas)
+}
+
+/// Locate every frame. See `hyperfix.locate` for the documented Python API.
+#[pyfunction]
+#[pyo3(signature = (sensors, offsets, i, j, z, *, scores=None, method="ml", loss="l2", loss_scale=None,
+    reference=None, noise="pairs", sigma=None, formulation="pairs", starts=None, max_iterations=100, threads=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn locate_batch<'py>(
+    py: Python<'py>,
+    sensors: PyReadonlyArray2<'py, f64>,
+    offsets: PyReadonlyArray1<'py, i64>,
+    i: PyReadonlyArray1<'py, i64>,
+    j: PyReadonlyArray1<'py, i64>,
+    z: PyReadonlyArray1<'py, f64>,
+    scores: Option<PyReadonlyArray1<'py, f64>>,
+    method: &str,
+    loss: &str,
+    loss_scale: Option<f64>,
+    reference: Option<i64>,
+    noise: &str,
+    sigma: Option<f64>,
+    formulation: &str,
+    starts: Option<PyReadonlyArray2<'py, f64>>,
+    max_iterations: usize,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let opts = options(
+        method,
+        loss,
+        loss_scale,
+        reference,
+        noise,
+        sigma,
+        formulation,
+        max_iterations,
+    )?;
+    match arrays::dimension(&sensors)? {
+        2 => run_batch::<2>(
+            py,
+            &sensors,
+            &offsets,
+            &i,
+            &j,
+            &z,
+            scores.as_ref(),
+            starts.as_ref(),
+            opts,
+            threads,
+        ),
+        _ => run_batch::<3>(
+            py,
+            &sensors,
+            &offsets,
+            &i,
+            &j,
+            &z,
+            scores.as_ref(),
+            starts.as_ref(),
+            opts,
+            threads,
+        ),
+    }
+}
+
+/// TDOA averaging: the consistent TDOA vector of the largest connected component.
+#[pyfunction]
+#[pyo3(signature = (n_sensors, i, j, z, *, weights=None))]
+pub fn average_tdoa<'py>(
+    py: Python<'py>,
+    n_sensors: usize,
+    i: PyReadonlyArray1<'py, i64>,
+    j: PyReadonlyArray1<'py, i64>,
+    z: PyReadonlyArray1<'py, f64>,
+    weights: Option<PyReadonlyArray1<'py, f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = arrays::tdoas(&i, &j, &z)?;
+    let w = weights.map(|w| arrays::vec1(&w));
+    let avg = hyperfix::average_tdoa(n_sensors, &t, w.as_deref()).map_err(to_pyerr)?;
+    let d = PyDict::new(py);
+    match avg {
+        Some(a) => {
+            d.set_item(
+                "sensors",
+                Array1::from_iter(a.sensors.iter().map(|&s| s as i64)).into_pyarray(py),
+            )?;
+            d.set_item("v", Array1::from_vec(a.v.clone()).into_pyarray(py))?;
+        }
+        None => {
+            d.set_item("sensors", Array1::<i64>::zeros(0).into_pyarray(py))?;
+            d.set_item("v", Array1::<f64>::zeros(0).into_pyarray(py))?;
+        }
+    }
+    Ok(d)
+}
+
+fn minimal_impl<'py, const D: usize>(
+    py: Python<'py>,
+    sensors: &PyReadonlyArray2<'py, f64>,
+    d: &[f64],
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let s = arrays::sensors::<D>(sensors)?;
+    if s.len() != D + 1 || d.len() != D {
+        return Err(input_error(format!(
+            "minimal_reference: expected {} sensors (reference first) and {} differences, got {} and {}",
+            D + 1,
+            D,
+            s.len(),
+            d.len()
+        )));
+    }
+    if let Some(k) = d.iter().position(|v| !v.is_finite()) {
+        return Err(input_error(format!("d[{k}] is not finite ({})", d[k])));
+    }
+    let mut out = Vec::with_capacity(2);
+    hyperfix::minimal::reference::solve_reference_into(&s.get(0), &s.positions()[1..], d, &mut out);
+    let mut a = Array2::<f64>::zeros((out.len(), D));
+    for (k, p) in out.iter().enumerate() {
+        for c in 0..D {
+            a[(k, c)] = p[c];
+        }
+    }
+    Ok(a.into_pyarray(py))
+}
+
+/// The reference minimal solver: sensors `(D+1, D)` with the reference first, `d_k = D_{k+1} - D_0`.
+#[pyfunction]
+pub fn minimal_reference<'py>(
+    py: Python<'py>,
+    sensors: PyReadonlyArray2<'py, f64>,
+    d: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let d = arrays::vec1(&d);
+    match arrays::dimension(&sensors)? {
+        2 => minimal_impl::<2>(py, &sensors, &d),
+        _ => minimal_impl::<3>(py, &sensors, &d),
+    }
+}
