@@ -412,6 +412,11 @@ fn ml_starts<const D: usize>(
     }
 }
 
+/// Costs within this (relative) of the best are equally good ML minima (normalised units).
+const AMBIGUITY_COST_TOL: f64 = 1e-9;
+/// Solutions closer than this (normalised units) are the same candidate.
+const CANDIDATE_MERGE_TOL: f64 = 1e-6;
+
 fn solve_ml<const D: usize>(
     ctx: &Context<D>,
     sel: &Selected,
@@ -424,7 +429,7 @@ fn solve_ml<const D: usize>(
         return Err(Status::NoRealSolution);
     }
     let loss = opts.loss.scaled(1.0 / ctx.scale);
-    let mut best: Option<(Point<D>, crate::refine::LmReport)> = None;
+    let mut results: Vec<(Point<D>, crate::refine::LmReport)> = Vec::with_capacity(starts.len());
     let reference_parts = match opts.formulation {
         MlFormulation::Pairs => None,
         MlFormulation::Reference => {
@@ -456,17 +461,35 @@ fn solve_ml<const D: usize>(
                 &opts.lm,
             ),
         };
-        if best.as_ref().is_none_or(|(_, b)| rep.cost < b.cost) {
-            best = Some((s, rep));
-        }
+        results.push((s, rep));
     }
-    let (s, rep) = best.ok_or(Status::NoRealSolution)?;
-    if !rep.converged || !s.iter().all(|v| v.is_finite()) {
-        return Err(Status::NoConvergence);
+    let (s, rep) = *results
+        .iter()
+        .filter(|(s, r)| r.converged && s.iter().all(|v| v.is_finite()))
+        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))
+        .ok_or(Status::NoConvergence)?;
+    // Several starts (the exactly determined case) can reach equally good minima: the genuine
+    // ambiguity of minimal TDOA. Report every distinct one as a candidate.
+    let mut candidates: Vec<Point<D>> = Vec::new();
+    if results.len() > 1 {
+        for (c, r) in &results {
+            let tie = r.converged && r.cost <= rep.cost + AMBIGUITY_COST_TOL * (1.0 + rep.cost);
+            if tie
+                && !candidates
+                    .iter()
+                    .any(|o| (o - c).norm() < CANDIDATE_MERGE_TOL)
+            {
+                candidates.push(*c);
+            }
+        }
+        if candidates.len() < 2 {
+            candidates.clear();
+        }
     }
     Ok(Solved {
         iterations: rep.iterations,
         cost: Some(rep.cost * loss.cost_factor(ctx.scale)),
+        candidates: candidates.iter().map(|c| ctx.to_metres(c)).collect(),
         ..Solved::plain(s)
     })
 }
