@@ -21,8 +21,9 @@ pub struct AveragedTdoa {
     pub sensors: Vec<usize>,
     /// `v_k` for `sensors[k]`, metres, with `sum v = 0`: `v_k = D_k + o` for an unknown offset `o`.
     pub v: Vec<f64>,
-    /// Cholesky factor of `ΔᵀWΔ + 11ᵀ` (component-local indices), kept for covariances.
-    system: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    /// Cholesky factor of `ΔᵀWΔ + 11ᵀ` (component-local indices), kept for covariances; `None`
+    /// for a complete graph with unit weights, where everything has a closed form.
+    system: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
 }
 
 impl AveragedTdoa {
@@ -36,18 +37,30 @@ impl AveragedTdoa {
         self.sensors.binary_search(&s).ok()
     }
 
+    /// True when every pair of the component was measured once with unit weight: then `v` is the
+    /// row mean of the TDOA matrix and its pair-noise covariance is `(I - 11ᵀ/k) / k`.
+    pub fn is_complete(&self) -> bool {
+        self.system.is_none()
+    }
+
     /// Covariance of `v` up to the factor `sigma²`: `L⁺` (the Laplacian pseudo-inverse) for
     /// independent unit-weight pair noise, the centring projector `I - 11ᵀ/k` for arrival noise.
     pub fn covariance(&self, noise: NoiseModel) -> DMatrix<f64> {
         let k = self.sensors.len();
         match noise {
-            NoiseModel::Pairs => {
+            NoiseModel::Pairs => match &self.system {
                 // (L + 11ᵀ)⁻¹ = L⁺ + 11ᵀ/k²
-                let mut inv = self.system.inverse();
-                let c = 1.0 / (k * k) as f64;
-                inv.add_scalar_mut(-c);
-                inv
-            }
+                Some(system) => {
+                    let mut inv = system.inverse();
+                    inv.add_scalar_mut(-1.0 / (k * k) as f64);
+                    inv
+                }
+                None => {
+                    let mut p = DMatrix::identity(k, k);
+                    p.add_scalar_mut(-1.0 / k as f64);
+                    p / k as f64
+                }
+            },
             NoiseModel::Arrivals => {
                 let mut p = DMatrix::identity(k, k);
                 p.add_scalar_mut(-1.0 / k as f64);
@@ -119,6 +132,32 @@ pub(crate) fn average_unchecked(
     for (a, &s) in sensors.iter().enumerate() {
         local[s] = a;
     }
+    // Complete graph, unit weights, one measurement per pair: v is the row mean (no solve).
+    if weights.is_none() && pairs.len() == k * (k - 1) / 2 && pairs.len() >= 1 {
+        let mut seen = vec![false; k * k];
+        let mut distinct = true;
+        let mut v = vec![0.0; k];
+        for t in pairs {
+            let (a, b) = (local[t.i], local[t.j]);
+            let key = a.min(b) * k + a.max(b);
+            if a == usize::MAX || seen[key] {
+                distinct = false;
+                break;
+            }
+            seen[key] = true;
+            v[a] += t.z;
+            v[b] -= t.z;
+        }
+        if distinct {
+            let inv_k = 1.0 / k as f64;
+            v.iter_mut().for_each(|x| *x *= inv_k);
+            return Some(AveragedTdoa {
+                sensors,
+                v,
+                system: None,
+            });
+        }
+    }
     let mut m = DMatrix::from_element(k, k, 1.0);
     let mut rhs = DVector::zeros(k);
     for (idx, t) in pairs.iter().enumerate() {
@@ -139,7 +178,7 @@ pub(crate) fn average_unchecked(
     Some(AveragedTdoa {
         sensors,
         v: v.iter().copied().collect(),
-        system,
+        system: Some(system),
     })
 }
 
@@ -192,6 +231,28 @@ mod tests {
                 assert!((avg.z(a, b) - (v[a] - v[b])).abs() < 1e-13);
             }
         }
+    }
+
+    #[test]
+    fn complete_fast_path_matches_general_solve() {
+        let pairs: Vec<Tdoa> = (0..6)
+            .flat_map(|i| {
+                ((i + 1)..6)
+                    .map(move |j| Tdoa::new(i, j, (i as f64 * 0.37).sin() - (j as f64 * 1.1).cos()))
+            })
+            .collect();
+        let fast = average_tdoa(6, &pairs, None).unwrap().unwrap();
+        let ones = vec![1.0; pairs.len()];
+        let general = average_tdoa(6, &pairs, Some(&ones)).unwrap().unwrap();
+        assert!(fast.is_complete() && !general.is_complete());
+        for k in 0..6 {
+            assert!((fast.v[k] - general.v[k]).abs() < 1e-13);
+        }
+        let (cf, cg) = (
+            fast.covariance(NoiseModel::Pairs),
+            general.covariance(NoiseModel::Pairs),
+        );
+        assert!((cf - cg).amax() < 1e-13);
     }
 
     #[test]

@@ -37,10 +37,10 @@ fn reflection<const D: usize>(a: &Point<D>, b: &Point<D>) -> SMatrix<f64, D, D> 
     SMatrix::<f64, D, D>::identity() - (w * w.transpose()) * (2.0 / n2)
 }
 
-/// Chan-Ho. Needs `D + 2` sensors. `q` is the covariance of `rv.d` up to a scale.
+/// Chan-Ho. Needs `D + 2` sensors. `q_inv` is the inverse covariance of `rv.d` up to a scale.
 pub(crate) fn solve<const D: usize>(
     rv: &RefVector<D>,
-    q: &DMatrix<f64>,
+    q_inv: &DMatrix<f64>,
 ) -> Result<ChanHoSolution<D>, Status> {
     let m = rv.d.len();
     if m < D + 1 {
@@ -58,8 +58,6 @@ pub(crate) fn solve<const D: usize>(
         gm[(k, D)] = -rv.d[k];
         h[k] = 0.5 * (rv.d[k] * rv.d[k] - ak.norm_squared());
     }
-    let q_chol = q.clone().cholesky().ok_or(Status::Degenerate)?;
-    let q_inv = q_chol.inverse();
     let mut zeta = DVector::zeros(n);
     let mut fisher = DMatrix::zeros(n, n);
     for pass in 0..=STAGE1_REWEIGHTS {

@@ -104,20 +104,50 @@ pub(crate) struct RefVector<const D: usize> {
 }
 
 impl<const D: usize> RefVector<D> {
+    /// `(a, b)` when the covariance of `d` is `a I + b 11ᵀ` (up to `sigma²`): a star of
+    /// independent pairs, arrival noise on any graph, or a complete graph of independent pairs.
+    fn structured(&self) -> Option<(f64, f64)> {
+        match (&self.averaged, self.noise) {
+            (_, NoiseModel::Arrivals) => Some((1.0, 1.0)),
+            (None, NoiseModel::Pairs) => Some((1.0, 0.0)),
+            (Some(avg), NoiseModel::Pairs) if avg.is_complete() => {
+                let k = avg.sensors.len() as f64;
+                Some((1.0 / k, 1.0 / k))
+            }
+            _ => None,
+        }
+    }
+
+    /// Inverse of [`RefVector::covariance`] (closed form when structured); `None` if singular.
+    pub fn covariance_inverse(&self) -> Option<DMatrix<f64>> {
+        let m = self.d.len();
+        match self.structured() {
+            // (a I + b 11ᵀ)⁻¹ = (I - b / (a + m b) 11ᵀ) / a
+            Some((a, b)) => {
+                let c = b / (a + m as f64 * b);
+                let mut q = DMatrix::from_element(m, m, -c / a);
+                for k in 0..m {
+                    q[(k, k)] += 1.0 / a;
+                }
+                Some(q)
+            }
+            None => self.covariance().cholesky().map(|c| c.inverse()),
+        }
+    }
+
     /// Covariance of `d` up to the factor `sigma²`.
     pub fn covariance(&self) -> DMatrix<f64> {
+        if let Some((a, b)) = self.structured() {
+            let m = self.d.len();
+            let mut q = DMatrix::from_element(m, m, b);
+            for k in 0..m {
+                q[(k, k)] += a;
+            }
+            return q;
+        }
         let m = self.d.len();
         match &self.averaged {
-            None => match self.noise {
-                NoiseModel::Pairs => DMatrix::identity(m, m),
-                NoiseModel::Arrivals => {
-                    let mut q = DMatrix::from_element(m, m, 1.0);
-                    for k in 0..m {
-                        q[(k, k)] += 1.0;
-                    }
-                    q
-                }
-            },
+            None => DMatrix::identity(m, m),
             Some(avg) => {
                 let c = avg.covariance(self.noise);
                 let r = avg.local(self.reference).unwrap_or(0);

@@ -298,8 +298,8 @@ fn locate_in<const D: usize>(
             ..Solved::plain(s.position)
         }),
         Method::ChanHo => rv().and_then(|rv| {
-            let q = rv.covariance();
-            chan_ho::solve(&rv, &q).map(|s| Solved {
+            let q_inv = rv.covariance_inverse().ok_or(Status::Degenerate)?;
+            chan_ho::solve(&rv, &q_inv).map(|s| Solved {
                 note: s.note,
                 ..Solved::plain(s.position)
             })
@@ -396,7 +396,7 @@ fn ml_starts<const D: usize>(
         if let Ok(s) = srls::solve(rv) {
             return vec![s.position];
         }
-        if let Ok(s) = chan_ho::solve(rv, &rv.covariance()) {
+        if let Some(Ok(s)) = rv.covariance_inverse().map(|q| chan_ho::solve(rv, &q)) {
             return vec![s.position];
         }
         if let Ok(s) = spherical::solve(rv) {
@@ -506,15 +506,18 @@ fn finish<const D: usize>(
     if !s.iter().all(|v| v.is_finite()) {
         return Estimate::failed(Status::Degenerate);
     }
-    let residuals: Vec<f64> = tdoas.iter().map(|t| t.residual(&ctx.raw, &s)).collect();
+    // Ranges and unit vectors once per sensor, not once per pair.
+    let geo: Vec<(Point<D>, f64)> = ctx.raw.iter().map(|r| unit_and_range(&s, r)).collect();
+    let residuals: Vec<f64> = tdoas
+        .iter()
+        .map(|t| t.z - (geo[t.i].1 - geo[t.j].1))
+        .collect();
     let cost = solved
         .cost
         .unwrap_or_else(|| sel.rows.iter().map(|&r| residuals[r] * residuals[r]).sum());
-    let used: Vec<Tdoa> = sel.rows.iter().map(|&r| tdoas[r].canonical()).collect();
-    let used_res: Vec<f64> = sel.rows.iter().map(|&r| residuals[r]).collect();
     Estimate {
         position: Some(s),
-        covariance: covariance(&ctx.raw, &used, &used_res, &s, opts.noise, opts.sigma),
+        covariance: covariance(&geo, tdoas, &sel.rows, &residuals, opts.noise, opts.sigma),
         residuals,
         cost,
         status: Status::Ok,
@@ -525,54 +528,62 @@ fn finish<const D: usize>(
     }
 }
 
-/// `sigma² (JᵀWJ)⁻¹` at `s` (m²): the pair Jacobian for independent pair noise, the offset-model
-/// Fisher matrix `sum (u_k - ū)(u_k - ū)ᵀ` for arrival noise. Without `sigma`, the a-posteriori
-/// variance of the residuals is used (`None` when there are no redundant measurements).
-pub(crate) fn covariance<const D: usize>(
-    sensors: &[Point<D>],
-    pairs: &[Tdoa],
+/// `sigma² (JᵀWJ)⁻¹` (m²) from the per-sensor unit vectors and ranges `geo` at the estimate, over
+/// the measurements `rows` of `tdoas`: the pair Jacobian for independent pair noise, the
+/// offset-model Fisher matrix `sum (u_k - ū)(u_k - ū)ᵀ` for arrival noise. Without `sigma`, the
+/// a-posteriori variance of the residuals is used (`None` when nothing is redundant).
+fn covariance<const D: usize>(
+    geo: &[(Point<D>, f64)],
+    tdoas: &[Tdoa],
+    rows: &[usize],
     residuals: &[f64],
-    s: &Point<D>,
     noise: NoiseModel,
     sigma: Option<f64>,
 ) -> Option<SMatrix<f64, D, D>> {
     let mut info = SMatrix::<f64, D, D>::zeros();
     let var = match noise {
         NoiseModel::Pairs => {
-            for t in pairs {
-                let g = unit_and_range(s, &sensors[t.i]).0 - unit_and_range(s, &sensors[t.j]).0;
+            for &r in rows {
+                let g = geo[tdoas[r].i].0 - geo[tdoas[r].j].0;
                 info += g * g.transpose();
             }
-            let dof = pairs.len() as f64 - D as f64;
+            let dof = rows.len() as f64 - D as f64;
             match sigma {
                 Some(sg) => sg * sg,
-                None if dof > 0.0 => residuals.iter().map(|e| e * e).sum::<f64>() / dof,
+                None if dof > 0.0 => {
+                    rows.iter()
+                        .map(|&r| residuals[r] * residuals[r])
+                        .sum::<f64>()
+                        / dof
+                }
                 None => return None,
             }
         }
         NoiseModel::Arrivals => {
-            let mut members: Vec<usize> = pairs.iter().flat_map(|t| [t.i, t.j]).collect();
+            let mut members: Vec<usize> = rows
+                .iter()
+                .flat_map(|&r| [tdoas[r].i, tdoas[r].j])
+                .collect();
             members.sort_unstable();
             members.dedup();
-            let u: Vec<Point<D>> = members
+            let mean = members
                 .iter()
-                .map(|&k| unit_and_range(s, &sensors[k]).0)
-                .collect();
-            let mean = u.iter().fold(Point::<D>::zeros(), |a, b| a + b) / u.len() as f64;
-            for uk in &u {
-                let g = uk - mean;
+                .fold(Point::<D>::zeros(), |a, &k| a + geo[k].0)
+                / members.len() as f64;
+            for &k in &members {
+                let g = geo[k].0 - mean;
                 info += g * g.transpose();
             }
             let dof = members.len() as f64 - 1.0 - D as f64;
             match sigma {
                 Some(sg) => sg * sg,
                 None if dof > 0.0 => {
-                    let rp: Vec<Tdoa> = pairs
+                    // Per-sensor residuals: the TDOA average of the pair residuals.
+                    let rp: Vec<Tdoa> = rows
                         .iter()
-                        .zip(residuals)
-                        .map(|(t, e)| Tdoa::new(t.i, t.j, *e))
+                        .map(|&r| Tdoa::new(tdoas[r].i, tdoas[r].j, residuals[r]))
                         .collect();
-                    let avg = averaging::average_unchecked(sensors.len(), &rp, None)?;
+                    let avg = averaging::average_unchecked(geo.len(), &rp, None)?;
                     avg.v.iter().map(|v| v * v).sum::<f64>() / dof
                 }
                 None => return None,

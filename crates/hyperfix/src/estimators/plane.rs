@@ -11,48 +11,79 @@
 //! express — so the method needs `D + 2` sensors (5 in 3D, 4 in 2D).
 
 use crate::estimate::Status;
-use crate::linalg::lstsq;
 use crate::model::Point;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::SMatrix;
 
 /// Rows with a normal shorter than this (relative to the scene scale) are dropped.
 const MIN_NORMAL: f64 = 1e-12;
+/// Cholesky pivots below this, relative to the largest, mean the planes do not fix the source
+/// (a condition number of the row-normalised design above ~1e8).
+const PIVOT_TOL: f64 = 1e-8;
 
-/// Plane intersection from sensor positions and a consistent TDOA vector `v` (`v_k = D_k + o`).
-pub(crate) fn solve<const D: usize>(pos: &[Point<D>], v: &[f64]) -> Result<Point<D>, Status> {
+/// Visits every triple's unit-normal plane `(a, b)` with `aᵀ s = b`.
+fn for_each_plane<const D: usize>(
+    pos: &[Point<D>],
+    v: &[f64],
+    norms: &[f64],
+    mut f: impl FnMut(&Point<D>, f64),
+) {
     let k = pos.len();
-    if k < D + 2 {
-        return Err(Status::Underdetermined);
-    }
-    let rows = k * (k - 1) * (k - 2) / 6;
-    let mut a = DMatrix::zeros(rows, D);
-    let mut b = DVector::zeros(rows);
-    let norms: Vec<f64> = pos.iter().map(|p| p.norm_squared()).collect();
-    let mut n = 0;
     for p in 0..k {
         for q in (p + 1)..k {
+            let dpq = v[q] - v[p];
+            let base = pos[p] * (-v[q]) + pos[q] * v[p];
             for w in (q + 1)..k {
-                let (dpq, dqw, dwp) = (v[q] - v[p], v[w] - v[q], v[p] - v[w]);
-                let coef = pos[p] * dqw + pos[q] * dwp + pos[w] * dpq;
+                let (dqw, dwp) = (v[w] - v[q], v[p] - v[w]);
+                // d_qw r_p + d_wp r_q + d_pq r_w, with the v_w terms factored out of the loop
+                let coef = base + pos[p] * v[w] - pos[q] * v[w] + pos[w] * dpq;
                 let len = coef.norm();
                 if len < MIN_NORMAL {
                     continue;
                 }
                 let rhs =
                     0.5 * (dpq * dqw * dwp + dqw * norms[p] + dwp * norms[q] + dpq * norms[w]);
-                for c in 0..D {
-                    a[(n, c)] = coef[c] / len;
-                }
-                b[n] = rhs / len;
-                n += 1;
+                f(&(coef / len), rhs / len);
             }
         }
     }
-    if n < D {
+}
+
+/// Plane intersection from sensor positions and a consistent TDOA vector `v` (`v_k = D_k + o`).
+///
+/// The stacked unit-normal planes are solved through their `D x D` normal equations (well
+/// conditioned after the row normalisation, rank-checked by the Cholesky pivots) plus one step of
+/// iterative refinement on the full rows, which restores full accuracy without ever forming the
+/// `C(k, 3) x D` matrix.
+pub(crate) fn solve<const D: usize>(pos: &[Point<D>], v: &[f64]) -> Result<Point<D>, Status> {
+    let k = pos.len();
+    if k < D + 2 {
+        return Err(Status::Underdetermined);
+    }
+    let norms: Vec<f64> = pos.iter().map(|p| p.norm_squared()).collect();
+    let mut h = SMatrix::<f64, D, D>::zeros();
+    let mut g = Point::<D>::zeros();
+    let mut rows = 0;
+    for_each_plane(pos, v, &norms, |a, b| {
+        h += a * a.transpose();
+        g += a * b;
+        rows += 1;
+    });
+    if rows < D {
         return Err(Status::Degenerate);
     }
-    let a = a.rows(0, n).into_owned();
-    let b = b.rows(0, n).into_owned();
-    let x = lstsq(&a, &b).ok_or(Status::Degenerate)?;
-    Ok(Point::<D>::from_iterator(x.iter().copied()))
+    let chol = h.cholesky().ok_or(Status::Degenerate)?;
+    let l = chol.l();
+    let dmax = (0..D).map(|c| l[(c, c)]).fold(0.0, f64::max);
+    if (0..D).any(|c| !(l[(c, c)] > PIVOT_TOL * dmax)) {
+        return Err(Status::Degenerate);
+    }
+    let mut x = chol.solve(&g);
+    let mut r = Point::<D>::zeros();
+    for_each_plane(pos, v, &norms, |a, b| r += a * (b - a.dot(&x)));
+    x += chol.solve(&r);
+    if x.iter().all(|c| c.is_finite()) {
+        Ok(x)
+    } else {
+        Err(Status::Degenerate)
+    }
 }
