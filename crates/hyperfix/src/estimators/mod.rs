@@ -268,8 +268,9 @@ fn component_size(n: usize, pairs: &[Tdoa]) -> usize {
     let mut uf = crate::graph::UnionFind::new(n);
     let mut best = 0;
     for t in pairs {
-        uf.union(t.i, t.j);
-        best = best.max(uf.set_size(t.i));
+        if uf.union(t.i, t.j) {
+            best = best.max(uf.set_size(t.i));
+        }
     }
     best
 }

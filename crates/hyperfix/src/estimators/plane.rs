@@ -60,15 +60,15 @@ pub(crate) fn solve<const D: usize>(pos: &[Point<D>], v: &[f64]) -> Result<Point
         return Err(Status::Underdetermined);
     }
     let norms: Vec<f64> = pos.iter().map(|p| p.norm_squared()).collect();
+    let mut planes: Vec<(Point<D>, f64)> = Vec::with_capacity(k * (k - 1) * (k - 2) / 6);
     let mut h = SMatrix::<f64, D, D>::zeros();
     let mut g = Point::<D>::zeros();
-    let mut rows = 0;
     for_each_plane(pos, v, &norms, |a, b| {
         h += a * a.transpose();
         g += a * b;
-        rows += 1;
+        planes.push((*a, b));
     });
-    if rows < D {
+    if planes.len() < D {
         return Err(Status::Degenerate);
     }
     let chol = h.cholesky().ok_or(Status::Degenerate)?;
@@ -78,8 +78,9 @@ pub(crate) fn solve<const D: usize>(pos: &[Point<D>], v: &[f64]) -> Result<Point
         return Err(Status::Degenerate);
     }
     let mut x = chol.solve(&g);
-    let mut r = Point::<D>::zeros();
-    for_each_plane(pos, v, &norms, |a, b| r += a * (b - a.dot(&x)));
+    let r = planes
+        .iter()
+        .fold(Point::<D>::zeros(), |acc, (a, b)| acc + a * (b - a.dot(&x)));
     x += chol.solve(&r);
     if x.iter().all(|c| c.is_finite()) {
         Ok(x)
