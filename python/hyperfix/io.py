@@ -29,6 +29,7 @@ Sign convention: ``z = ||r_i - s|| - ||r_j - s|| = c (t_i - t_j)``. Data in the 
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 import zipfile
 from collections.abc import Callable, Sequence
@@ -139,8 +140,9 @@ class _Source:
         inf = np.isinf(out)
         if inf.any():
             k = int(np.flatnonzero(inf)[0])
-            text = self._text(col, k).strip() if self.csv else str(out[k])
-            raise self.error(k, col, f"value {text!r} is not finite")
+            if self.csv and v.dtype.kind not in "iuf":
+                raise self.error(k, col, f"value {self._text(col, k).strip()!r} is not finite")
+            raise self.error(k, col, f"value is not finite ('{out[k]}')")
         return out
 
     def ints(self, col: str, *, empty_ok: np.ndarray | None = None, fill: int = 0) -> np.ndarray:
@@ -261,6 +263,10 @@ def _open_columns(path: PathLike, spec: tuple[tuple[str, ...], tuple[str, ...]],
         raise InputError(f"{name}: no data rows") from None
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OverflowError) as e:
         msg = str(e).strip().replace("C error: ", "")
+        m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", msg)
+        if m:
+            raise InputError(f"{name}, line {m.group(2)}: expected {m.group(1)} fields (the header's), "
+                             f"saw {m.group(3)}") from None
         raise InputError(f"{name}: {msg}") from None
     blank = df.isna().all(axis=1).to_numpy()
     if blank.any():
@@ -534,7 +540,10 @@ def atomic_write(path: PathLike, write: Callable[[IO[bytes]], None]) -> None:
     """
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as e:
+        raise OSError(e.errno, f"cannot write {os.fspath(path)}: {e.strerror}") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)

@@ -644,7 +644,7 @@ class EstimateTable:
         bad = ~np.isin(status, STATUS_NAMES)
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise InputError(f"status[{k}]: unknown status {status[k]!r} (allowed: {', '.join(STATUS_NAMES)})")
+            raise InputError(f"status[{k}]: unknown status {str(status[k])!r} (allowed: {', '.join(STATUS_NAMES)})")
         ok = status == STATUS_OK
         if ok.any() and not np.isfinite(pos[ok]).all():
             k = int(np.flatnonzero(ok & ~np.isfinite(pos).all(axis=1))[0])
