@@ -28,9 +28,11 @@ Sign convention: ``z = ||r_i - s|| - ||r_j - s|| = c (t_i - t_j)``. Data in the 
 
 from __future__ import annotations
 
+import csv
 import os
 import re
 import tempfile
+import warnings
 import zipfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -258,7 +260,14 @@ def _open_columns(path: PathLike, spec: tuple[tuple[str, ...], tuple[str, ...]],
     dtype: dict[str, Any] = {c: "category" for c in categorical if c in header}
     dtype.update({c: str for c in text if c in header})
     try:
-        df = pd.read_csv(p, header=0, names=header, dtype=dtype, skip_blank_lines=False, **common)
+        with warnings.catch_warnings():
+            # index_col=False: a first row with extra fields must not become an index; pandas
+            # then warns (and would drop the extra fields), which is an error here.
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            df = pd.read_csv(p, header=0, names=header, dtype=dtype, index_col=False,
+                             skip_blank_lines=False, **common)
+    except pd.errors.ParserWarning:
+        raise _too_many_fields(p, name, len(header)) from None
     except pd.errors.EmptyDataError:
         raise InputError(f"{name}: no data rows") from None
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OverflowError) as e:
@@ -275,6 +284,17 @@ def _open_columns(path: PathLike, spec: tuple[tuple[str, ...], tuple[str, ...]],
         raise InputError(f"{name}: no data rows (only a header)")
     where = df.index.to_numpy().astype(np.int64) + 2
     return _Source(name, {c: df[c] for c in header}, where, "line", csv=True)
+
+
+def _too_many_fields(p: Path, name: str, n_header: int) -> InputError:
+    """The error for a row with more fields than the header, naming the line when it can."""
+    if p.suffix.lower() in (".csv", ".txt", ""):
+        with open(p, newline="", encoding="utf-8-sig", errors="replace") as fh:
+            for line, row in enumerate(csv.reader(fh), start=1):
+                if len(row) > n_header:
+                    return InputError(f"{name}, line {line}: expected {n_header} fields (the header's), "
+                                      f"saw {len(row)}")
+    return InputError(f"{name}: a row has more fields than the header ({n_header})")
 
 
 def _open_npz(p: Path, name: str, spec: tuple[tuple[str, ...], tuple[str, ...]]) -> _Source:

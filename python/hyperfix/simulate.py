@@ -200,6 +200,8 @@ def simulate(
             raise InputError(f"{name} = {v}: must be a fraction in [0, 1]")
     k_hyp = as_int("hypotheses", hypotheses, minimum=1, maximum=100)
     rate = as_float("frame_rate", frame_rate, positive=True)
+    if not np.isfinite((f - 1) / rate):
+        raise InputError(f"frame_rate = {rate}: too small, the frame times overflow")
     sd = as_int("seed", seed, minimum=0)
     rng = np.random.default_rng(sd)
 
