@@ -4,7 +4,13 @@
 //! `solver(..., out)` contract): geometry in, only real, sign-consistent, finite solutions out,
 //! written into a caller buffer that is never reallocated once it has `MAX_SOLUTIONS` capacity.
 
+pub(crate) mod pair_quadric;
+pub mod pairs2_2d;
+pub mod pairs3_3d;
 pub mod reference;
+
+pub use pairs3_3d::PairsSolver;
+pub use reference::ReferenceSolver;
 
 use crate::model::Point;
 

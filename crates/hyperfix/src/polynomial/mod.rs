@@ -1,3 +1,5 @@
 //! Polynomial tools: univariate real roots (companion matrix + Newton polishing).
 
+pub mod quadrics;
+pub mod sturm;
 pub mod univariate;

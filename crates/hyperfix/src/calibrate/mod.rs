@@ -1,0 +1,164 @@
+//! Self-localisation from ambient sounds (paper 004, Janson, Schindelhauer & Wendeberg): receivers
+//! whose positions nobody knows, located from the arrival times of sounds whose positions and
+//! emission times nobody knows.
+//!
+//! Why the split:
+//! * [`ellipsoid`]: the closed-form core for one triangle (2D, three receivers) or one tetrahedron
+//!   (3D, four receivers): far-field TDOAs lie on an ellipse (ellipsoid) whose inverse is the Gram
+//!   matrix of the baselines (paper eqs. 6-9; `docs/algorithms.md` §7.1-7.2).
+//! * [`network`]: every triplet of a network → robust per-pair distances → [`mds`] → positions
+//!   (paper §3.2; reference §7.3-7.4), with the automatic implausible-TDOA filter.
+//! * [`farfield`]: the n-receiver generalisation: the far-field arrival matrix has rank `D` (+ the
+//!   emission times) and factors into receiver geometry up to a linear map, fixed by the unit-norm
+//!   source directions (affine structure from sound, then a metric upgrade); robust to outliers.
+//! * [`selfcal`]: beyond the paper, the near-field joint refinement of receivers, sources and
+//!   emission times with a robust loss, initialised from the far-field result (reference §6.3 D).
+//! * [`procrustes`]: rigid alignment (rotation, optional reflection, translation) for evaluation.
+//! * [`clocksync`] and [`onsets`]: the measurement front of paper §3 and §3.1: clock offset and
+//!   drift from pings, onset times from sample arrays, and matching of onsets into events.
+//!
+//! Units: seconds for times, metres for positions and distances, radians for angles. An
+//! [`Arrivals`] table is `events × receivers`, row-major, `NaN` where a receiver did not hear an
+//! event.
+
+pub mod clocksync;
+pub mod ellipsoid;
+pub mod farfield;
+pub mod mds;
+pub mod network;
+pub mod onsets;
+pub mod procrustes;
+pub mod selfcal;
+
+pub use clocksync::{fit_clock, ClockFit, ClockOptions, Ping};
+pub use ellipsoid::{
+    fit_ellipse, fit_ellipsoid, EllipseMethod, EllipseOptions, TetrahedronFit, TriangleFit,
+};
+pub use farfield::{farfield_calibrate, FarFieldOptions, FarFieldReport};
+pub use mds::{classical_mds, smacof, MdsReport, SmacofOptions, SmacofReport};
+pub use network::{ellipse_network, Averaging, NetworkOptions, NetworkReport};
+pub use onsets::{detect_onsets, match_onsets, MatchedEvents, Onset, OnsetOptions};
+pub use procrustes::{procrustes, Alignment};
+pub use selfcal::{refine_nearfield, SelfCalOptions, SelfCalReport};
+
+use crate::error::{Error, Result};
+
+/// Fewest receivers and events any self-localisation needs (a triangle, three directions).
+pub const MIN_RECEIVERS: usize = 3;
+/// Fewest events (paper §2.2: three far-field signals fix the ellipse).
+pub const MIN_EVENTS: usize = 3;
+
+/// Arrival times of `n_events` sounds at `n_receivers` receivers, seconds, `NaN` = not heard.
+///
+/// Row-major `(n_events, n_receivers)`: `times[e * n_receivers + r]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Arrivals {
+    n_events: usize,
+    n_receivers: usize,
+    times: Vec<f64>,
+}
+
+impl Arrivals {
+    /// Wraps a row-major `(n_events, n_receivers)` table of arrival times (s).
+    ///
+    /// # Errors
+    /// [`Error::Shape`] when `times.len() != n_events * n_receivers`, when there are fewer than
+    /// [`MIN_RECEIVERS`] receivers or [`MIN_EVENTS`] events, or when an event is heard by fewer
+    /// than three receivers (named by its row); [`Error::NonFinite`] on an infinite time (`NaN`
+    /// marks a missing arrival and is allowed).
+    pub fn new(n_events: usize, n_receivers: usize, times: Vec<f64>) -> Result<Self> {
+        if times.len() != n_events * n_receivers {
+            return Err(Error::Shape {
+                name: "arrivals",
+                expected: format!(
+                    "{n_events} x {n_receivers} = {} times",
+                    n_events * n_receivers
+                ),
+                got: format!("{}", times.len()),
+            });
+        }
+        if n_receivers < MIN_RECEIVERS {
+            return Err(Error::Shape {
+                name: "arrivals",
+                expected: format!("at least {MIN_RECEIVERS} receivers"),
+                got: format!("{n_receivers}"),
+            });
+        }
+        if n_events < MIN_EVENTS {
+            return Err(Error::Shape {
+                name: "arrivals",
+                expected: format!("at least {MIN_EVENTS} events"),
+                got: format!("{n_events}"),
+            });
+        }
+        if let Some(k) = times.iter().position(|t| t.is_infinite()) {
+            return Err(Error::NonFinite {
+                name: "arrivals",
+                index: k,
+                value: times[k],
+            });
+        }
+        let a = Arrivals {
+            n_events,
+            n_receivers,
+            times,
+        };
+        for e in 0..n_events {
+            let heard = a.heard(e);
+            if heard < MIN_RECEIVERS {
+                return Err(Error::Shape {
+                    name: "arrivals",
+                    expected: format!("every event heard by at least {MIN_RECEIVERS} receivers"),
+                    got: format!("event row {e} heard by {heard}"),
+                });
+            }
+        }
+        Ok(a)
+    }
+
+    /// Number of events (rows).
+    pub fn n_events(&self) -> usize {
+        self.n_events
+    }
+
+    /// Number of receivers (columns).
+    pub fn n_receivers(&self) -> usize {
+        self.n_receivers
+    }
+
+    /// The arrival of event `e` at receiver `r` (s), `None` if not heard.
+    pub fn get(&self, e: usize, r: usize) -> Option<f64> {
+        let t = self.times[e * self.n_receivers + r];
+        t.is_finite().then_some(t)
+    }
+
+    /// The row of event `e` (s, `NaN` = not heard).
+    pub fn row(&self, e: usize) -> &[f64] {
+        &self.times[e * self.n_receivers..(e + 1) * self.n_receivers]
+    }
+
+    /// The whole row-major table.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// How many receivers heard event `e`.
+    pub fn heard(&self, e: usize) -> usize {
+        self.row(e).iter().filter(|t| t.is_finite()).count()
+    }
+
+    /// A copy in which the arrivals where `keep` is false are missing (no validation: internal
+    /// filters may leave events with fewer than three arrivals, which the callers skip).
+    pub(crate) fn masked(&self, keep: &[bool]) -> Arrivals {
+        Arrivals {
+            n_events: self.n_events,
+            n_receivers: self.n_receivers,
+            times: self
+                .times
+                .iter()
+                .zip(keep)
+                .map(|(&t, &k)| if k { t } else { f64::NAN })
+                .collect(),
+        }
+    }
+}
