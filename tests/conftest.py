@@ -13,12 +13,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import hyperfix
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, settings
-
-import hyperfix
 from hyperfix.cli import main
+from hypothesis import HealthCheck, settings
 
 SEED = int(os.environ.get("HYPERFIX_TEST_SEED", "0"))
 STRESS = os.environ.get("HYPERFIX_STRESS", "") not in ("", "0")
@@ -64,7 +63,7 @@ def run_entry_point(*argv: str, cwd: Path | None = None) -> subprocess.Completed
     """Runs the installed ``hyperfix`` console script (the real entry point) in a subprocess."""
     exe = Path(sys.executable).with_name("hyperfix")
     cmd = [str(exe), *argv] if exe.exists() else [sys.executable, "-m", "hyperfix.cli", *argv]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=120)
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=120, check=False)
 
 
 @pytest.fixture(scope="session")
@@ -93,8 +92,9 @@ def noiseless_instance(rng: np.random.Generator, n: int, dim: int) -> tuple[np.n
             return r, s
 
 
-def all_pair_tdoas(r: np.ndarray, s: np.ndarray, sigma: float = 0.0,
-                   rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def all_pair_tdoas(
+    r: np.ndarray, s: np.ndarray, sigma: float = 0.0, rng: np.random.Generator | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every pair ``i < j`` and its TDOA ``||r_i - s|| - ||r_j - s||`` (+ N(0, sigma²)), metres."""
     i, j = np.triu_indices(r.shape[0], 1)
     d = np.linalg.norm(r - s, axis=1)

@@ -7,7 +7,6 @@ import os
 from pathlib import Path
 
 import pytest
-
 from conftest import DATA, run_entry_point
 
 SENSORS_3D = "id,x,y,z\na,0,0,0\nb,4,0,0.2\nc,4,4.6,0\nd,0,4.6,0.3\ne,2,0,1.5\nf,0,2.3,1.5\n"
@@ -74,13 +73,21 @@ def test_missing_z_or_tau_column(cli, work: Path) -> None:  # type: ignore[no-un
 
 def test_unknown_column(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", "frame,i,j,z,weight\n0,a,b,0.1,1\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 1", "column 'weight'",
-                 "unknown column")
+    expect_error(
+        locate(cli, work, "S.csv", name),
+        work / "E.csv",
+        "M2.csv",
+        "line 1",
+        "column 'weight'",
+        "unknown column",
+    )
 
 
 def test_duplicate_column(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "S2.csv", "id,x,y,x\na,0,0,0\n")
-    expect_error(locate(cli, work, name), work / "E.csv", "S2.csv", "line 1", "column 'x'", "duplicate column")
+    expect_error(
+        locate(cli, work, name), work / "E.csv", "S2.csv", "line 1", "column 'x'", "duplicate column"
+    )
 
 
 def test_both_z_and_tau(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
@@ -93,44 +100,61 @@ def test_both_z_and_tau(cli, work: Path) -> None:  # type: ignore[no-untyped-def
 
 def test_non_numeric_coordinate(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "S2.csv", "id,x,y\na,0,0\nb,1,0\nc,0,1O\n")
-    expect_error(locate(cli, work, name), work / "E.csv", "S2.csv", "line 4", "column 'y'", "'1O'",
-                 "not a number")
+    expect_error(
+        locate(cli, work, name), work / "E.csv", "S2.csv", "line 4", "column 'y'", "'1O'", "not a number"
+    )
 
 
 def test_non_numeric_tdoa(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", TDOA_OK + "0,b,c,0.1m\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 7", "column 'z'",
-                 "'0.1m'")
+    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 7", "column 'z'", "'0.1m'")
 
 
 def test_nan_tdoa(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", "frame,i,j,z\n0,a,b,0.1\n0,a,c,NaN\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 3", "column 'z'",
-                 "'NaN'", "not finite")
+    expect_error(
+        locate(cli, work, "S.csv", name),
+        work / "E.csv",
+        "M2.csv",
+        "line 3",
+        "column 'z'",
+        "'NaN'",
+        "not finite",
+    )
 
 
 def test_inf_coordinate(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "S2.csv", "id,x,y\na,0,0\nb,inf,0\n")
-    expect_error(locate(cli, work, name), work / "E.csv", "S2.csv", "line 3", "column 'x'", "'inf'",
-                 "not finite")
+    expect_error(
+        locate(cli, work, name), work / "E.csv", "S2.csv", "line 3", "column 'x'", "'inf'", "not finite"
+    )
 
 
 def test_empty_cell(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", "frame,i,j,z\n0,a,b,0.1\n,a,c,0.2\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 3", "column 'frame'",
-                 "empty value")
+    expect_error(
+        locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 3", "column 'frame'", "empty value"
+    )
 
 
 def test_non_integer_frame(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", "frame,i,j,z\n0,a,b,0.1\n2.5,a,c,0.2\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 3", "column 'frame'",
-                 "'2.5'", "not an integer")
+    expect_error(
+        locate(cli, work, "S.csv", name),
+        work / "E.csv",
+        "M2.csv",
+        "line 3",
+        "column 'frame'",
+        "'2.5'",
+        "not an integer",
+    )
 
 
 def test_nan_score(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", "frame,i,j,z,score\n0,a,b,0.1,0.5\n0,a,c,0.2,nan\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 3", "column 'score'",
-                 "'nan'")
+    expect_error(
+        locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 3", "column 'score'", "'nan'"
+    )
 
 
 def test_wrong_number_of_fields(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
@@ -143,25 +167,43 @@ def test_wrong_number_of_fields(cli, work: Path) -> None:  # type: ignore[no-unt
 
 def test_duplicate_sensor_id(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "S2.csv", "id,x,y\nmic1,0,0\nmic2,1,0\nmic1,0,1\n")
-    expect_error(locate(cli, work, name), work / "E.csv", "S2.csv", "line 4", "column 'id'", "'mic1'",
-                 "duplicate sensor id", "line 2")
+    expect_error(
+        locate(cli, work, name),
+        work / "E.csv",
+        "S2.csv",
+        "line 4",
+        "column 'id'",
+        "'mic1'",
+        "duplicate sensor id",
+        "line 2",
+    )
 
 
 def test_i_equals_j(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", TDOA_OK + "1,c,c,0.0\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 7", "column 'j'", "'c'",
-                 "i == j")
+    expect_error(
+        locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 7", "column 'j'", "'c'", "i == j"
+    )
 
 
 def test_unknown_sensor_id(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
     name = write(work, "M2.csv", "frame,i,j,z\n0,a,b,0.1\n0,a,mic9,0.2\n")
-    expect_error(locate(cli, work, "S.csv", name), work / "E.csv", "M2.csv", "line 3", "column 'j'",
-                 "'mic9'", "unknown sensor id", "S.csv")
+    expect_error(
+        locate(cli, work, "S.csv", name),
+        work / "E.csv",
+        "M2.csv",
+        "line 3",
+        "column 'j'",
+        "'mic9'",
+        "unknown sensor id",
+        "S.csv",
+    )
 
 
 def test_unknown_reference_id(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
-    expect_error(locate(cli, work, "S.csv", "M.csv", "--reference", "zz"), work / "E.csv", "'zz'",
-                 "unknown sensor id")
+    expect_error(
+        locate(cli, work, "S.csv", "M.csv", "--reference", "zz"), work / "E.csv", "'zz'", "unknown sensor id"
+    )
 
 
 # --- 2-D and 3-D mixed -------------------------------------------------------------------------
@@ -232,7 +274,9 @@ def test_duplicate_frame_in_estimates(cli, work: Path) -> None:  # type: ignore[
 
 
 def test_loss_without_scale(cli, work: Path) -> None:  # type: ignore[no-untyped-def]
-    expect_error(locate(cli, work, "S.csv", "M.csv", "--loss", "huber"), work / "E.csv", "huber", "loss_scale")
+    expect_error(
+        locate(cli, work, "S.csv", "M.csv", "--loss", "huber"), work / "E.csv", "huber", "loss_scale"
+    )
 
 
 @pytest.mark.parametrize(
@@ -287,8 +331,13 @@ def test_existing_output_is_untouched_on_error(cli, work: Path) -> None:  # type
 
 def test_simulate_bad_arguments_write_nothing(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "sim"
-    for argv in (("--missing", "1.5"), ("--layout", "room12", "--dim", "2"), ("--hypotheses", "0"),
-                 ("--sigma", "-0.1"), ("--frames", "0")):
+    for argv in (
+        ("--missing", "1.5"),
+        ("--layout", "room12", "--dim", "2"),
+        ("--hypotheses", "0"),
+        ("--sigma", "-0.1"),
+        ("--frames", "0"),
+    ):
         r = cli("simulate", "--out-dir", out, *argv)
         expect_error(r, None)
         assert not out.exists()
@@ -296,8 +345,15 @@ def test_simulate_bad_arguments_write_nothing(cli, tmp_path: Path) -> None:  # t
 
 def test_entry_point_exit_code_and_stderr(work: Path) -> None:
     write(work, "M2.csv", "frame,i,j,z\n0,a,b,0.1\n0,a,q,0.2\n")
-    p = run_entry_point("locate", "--sensors", str(work / "S.csv"), "--tdoa", str(work / "M2.csv"),
-                        "--out", str(work / "E.csv"))
+    p = run_entry_point(
+        "locate",
+        "--sensors",
+        str(work / "S.csv"),
+        "--tdoa",
+        str(work / "M2.csv"),
+        "--out",
+        str(work / "E.csv"),
+    )
     assert p.returncode == 2
     assert p.stderr.startswith("hyperfix: error: ") and "line 3" in p.stderr and "'q'" in p.stderr
     assert p.stdout == "" and not (work / "E.csv").exists()

@@ -6,12 +6,11 @@ import json
 import re
 from pathlib import Path
 
+import hyperfix
 import numpy as np
 import pytest
-
-import hyperfix
-from hyperfix.io import read_estimates, read_sensors, read_tdoa, read_truth
 from conftest import DATA, SEED, run_entry_point
+from hyperfix.io import read_estimates, read_sensors, read_tdoa, read_truth
 
 
 def eval_numbers(text: str) -> dict[str, float]:
@@ -26,16 +25,30 @@ def eval_numbers(text: str) -> dict[str, float]:
     }
     out = {}
     for key, pat in pats.items():
-        m = re.search(pat, text, re.M)
+        m = re.search(pat, text, re.MULTILINE)
         assert m, f"{key} missing from:\n{text}"
         out[key] = float(m.group(1))
     return out
 
 
-@pytest.mark.parametrize("method,p95_max", [("spherical", 0.04), ("srls", 0.04), ("chan-ho", 0.03),
-                                            ("plane", 0.04), ("minimal", 0.08), ("ml", 0.03)])
-def test_simulate_locate_eval_every_method(cli, scene_dir: Path, tmp_path: Path, method: str,  # type: ignore[no-untyped-def]
-                                           p95_max: float) -> None:
+@pytest.mark.parametrize(
+    "method,p95_max",
+    [
+        ("spherical", 0.04),
+        ("srls", 0.04),
+        ("chan-ho", 0.03),
+        ("plane", 0.04),
+        ("minimal", 0.08),
+        ("ml", 0.03),
+    ],
+)
+def test_simulate_locate_eval_every_method(
+    cli,
+    scene_dir: Path,
+    tmp_path: Path,
+    method: str,  # type: ignore[no-untyped-def]
+    p95_max: float,
+) -> None:
     d = scene_dir
     out = tmp_path / f"E_{method}.csv"
     r = cli("locate", "--sensors", d / "S.csv", "--tdoa", d / "M.csv", "--method", method, "--out", out)
@@ -61,8 +74,24 @@ def test_simulate_locate_eval_every_method(cli, scene_dir: Path, tmp_path: Path,
 def test_ml_accuracy_and_json_eval(cli, scene_dir: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     d = scene_dir
     out = tmp_path / "E.csv"
-    assert cli("locate", "--sensors", d / "S.csv", "--tdoa", d / "M.csv", "--method", "ml", "--sigma", "0.01",
-               "--threads", "2", "--out", out).code == 0
+    assert (
+        cli(
+            "locate",
+            "--sensors",
+            d / "S.csv",
+            "--tdoa",
+            d / "M.csv",
+            "--method",
+            "ml",
+            "--sigma",
+            "0.01",
+            "--threads",
+            "2",
+            "--out",
+            out,
+        ).code
+        == 0
+    )
     r = cli("eval", "--estimates", out, "--truth", d / "T.csv", "--radius", "0.01", "--json")
     assert r.code == 0
     data = json.loads(r.out)
@@ -80,43 +109,121 @@ def test_ml_accuracy_and_json_eval(cli, scene_dir: Path, tmp_path: Path) -> None
 
 
 def test_tau_files_temperature_and_sign(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    r = cli("simulate", "--frames", "20", "--sigma", "0.005", "--units", "tau", "--temperature", "30",
-            "--seed", "4", "--out-dir", tmp_path)
+    r = cli(
+        "simulate",
+        "--frames",
+        "20",
+        "--sigma",
+        "0.005",
+        "--units",
+        "tau",
+        "--temperature",
+        "30",
+        "--seed",
+        "4",
+        "--out-dir",
+        tmp_path,
+    )
     assert r.code == 0, r.err
     header = (tmp_path / "M.csv").read_text().splitlines()[0]
     assert header == "frame,i,j,tau,time"
     out = tmp_path / "E.csv"
-    assert cli("locate", "--sensors", tmp_path / "S.csv", "--tdoa", tmp_path / "M.csv", "--temperature", "30",
-               "--out", out).code == 0
+    assert (
+        cli(
+            "locate",
+            "--sensors",
+            tmp_path / "S.csv",
+            "--tdoa",
+            tmp_path / "M.csv",
+            "--temperature",
+            "30",
+            "--out",
+            out,
+        ).code
+        == 0
+    )
     ev = hyperfix.evaluate(read_estimates(out), read_truth(tmp_path / "T.csv"))
     assert ev.within == 100.0 and ev.p95 < 0.02
     # the wrong speed of sound scales every range difference: clearly worse
-    assert cli("locate", "--sensors", tmp_path / "S.csv", "--tdoa", tmp_path / "M.csv",
-               "--speed-of-sound", "300", "--out", out).code == 0
+    assert (
+        cli(
+            "locate",
+            "--sensors",
+            tmp_path / "S.csv",
+            "--tdoa",
+            tmp_path / "M.csv",
+            "--speed-of-sound",
+            "300",
+            "--out",
+            out,
+        ).code
+        == 0
+    )
     assert hyperfix.evaluate(read_estimates(out), read_truth(tmp_path / "T.csv")).median > 3 * ev.median
     # the opposite sign convention, read with --sign j-minus-i, gives the same estimates
     m = (tmp_path / "M.csv").read_text().splitlines()
     flipped = [m[0]] + [",".join(f[:3] + [repr(-float(f[3]))] + f[4:]) for f in (x.split(",") for x in m[1:])]
     (tmp_path / "Mflip.csv").write_text("\n".join(flipped) + "\n")
     out2 = tmp_path / "E2.csv"
-    assert cli("locate", "--sensors", tmp_path / "S.csv", "--tdoa", tmp_path / "Mflip.csv", "--sign",
-               "j-minus-i", "--temperature", "30", "--out", out2).code == 0
-    assert cli("locate", "--sensors", tmp_path / "S.csv", "--tdoa", tmp_path / "M.csv", "--temperature", "30",
-               "--out", out).code == 0
+    assert (
+        cli(
+            "locate",
+            "--sensors",
+            tmp_path / "S.csv",
+            "--tdoa",
+            tmp_path / "Mflip.csv",
+            "--sign",
+            "j-minus-i",
+            "--temperature",
+            "30",
+            "--out",
+            out2,
+        ).code
+        == 0
+    )
+    assert (
+        cli(
+            "locate",
+            "--sensors",
+            tmp_path / "S.csv",
+            "--tdoa",
+            tmp_path / "M.csv",
+            "--temperature",
+            "30",
+            "--out",
+            out,
+        ).code
+        == 0
+    )
     np.testing.assert_allclose(read_estimates(out2).position, read_estimates(out).position, atol=1e-9)
 
 
 def test_locate_options_reach_the_core(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    r = cli("simulate", "--frames", "30", "--outliers", "0.1", "--hypotheses", "2", "--seed", "5",
-            "--out-dir", tmp_path)
+    r = cli(
+        "simulate",
+        "--frames",
+        "30",
+        "--outliers",
+        "0.1",
+        "--hypotheses",
+        "2",
+        "--seed",
+        "5",
+        "--out-dir",
+        tmp_path,
+    )
     assert r.code == 0
     assert (tmp_path / "M.csv").read_text().splitlines()[0] == "frame,i,j,z,score,time"
     s = read_sensors(tmp_path / "S.csv")
     t = read_tdoa(tmp_path / "M.csv", s)
     truth = read_truth(tmp_path / "T.csv")
-    for extra in (["--loss", "tl2", "--loss-scale", "0.05"], ["--loss", "cauchy", "--loss-scale", "0.03"],
-                  ["--reference", "m3", "--method", "srls"], ["--formulation", "reference", "--noise", "arrivals"],
-                  ["--max-iterations", "7"]):
+    for extra in (
+        ["--loss", "tl2", "--loss-scale", "0.05"],
+        ["--loss", "cauchy", "--loss-scale", "0.03"],
+        ["--reference", "m3", "--method", "srls"],
+        ["--formulation", "reference", "--noise", "arrivals"],
+        ["--max-iterations", "7"],
+    ):
         out = tmp_path / "E.csv"
         r = cli("locate", "--sensors", tmp_path / "S.csv", "--tdoa", tmp_path / "M.csv", "--out", out, *extra)
         assert r.code == 0, (extra, r.err)
@@ -146,14 +253,24 @@ def test_crb_output_matches_the_api(cli, scene_dir: Path) -> None:  # type: igno
     i = lines.index("matrix (m^2):")
     printed = np.array([[float(v) for v in lines[i + k].split()] for k in (1, 2, 3)])
     np.testing.assert_allclose(printed, b.matrix, rtol=1e-6)
-    rmse = float(re.search(r"^rmse bound sqrt\(trace\): (\S+) m$", r.out, re.M).group(1))  # type: ignore[union-attr]
+    rmse = float(re.search(r"^rmse bound sqrt\(trace\): (\S+) m$", r.out, re.MULTILINE).group(1))  # type: ignore[union-attr]
     assert rmse == pytest.approx(b.rmse, rel=1e-6)
     assert rmse == pytest.approx(np.sqrt(np.trace(printed)), rel=1e-5)
-    axes = [float(v) for v in re.search(r"^1-sigma axes \(m\): (.*)$", r.out, re.M).group(1).split()]  # type: ignore[union-attr]
+    axes = [float(v) for v in re.search(r"^1-sigma axes \(m\): (.*)$", r.out, re.MULTILINE).group(1).split()]  # type: ignore[union-attr]
     np.testing.assert_allclose(axes, b.axes, rtol=1e-6)
     assert "status: ok" in r.out
-    r = cli("crb", "--sensors", scene_dir / "S.csv", "--source", "1.0,2.0,0.7", "--sigma", "0.01",
-            "--noise", "arrivals", "--json")
+    r = cli(
+        "crb",
+        "--sensors",
+        scene_dir / "S.csv",
+        "--source",
+        "1.0,2.0,0.7",
+        "--sigma",
+        "0.01",
+        "--noise",
+        "arrivals",
+        "--json",
+    )
     data = json.loads(r.out)
     b = hyperfix.crb(read_sensors(scene_dir / "S.csv"), [1.0, 2.0, 0.7], 0.01, noise="arrivals")
     np.testing.assert_allclose(data["matrix"], b.matrix, rtol=1e-12)
@@ -161,7 +278,9 @@ def test_crb_output_matches_the_api(cli, scene_dir: Path) -> None:  # type: igno
 
 
 def test_eval_of_golden_estimates(cli) -> None:  # type: ignore[no-untyped-def]
-    r = cli("eval", "--estimates", DATA / "estimates_3d.csv", "--truth", DATA / "truth_3d.csv", "--radius", "0.06")
+    r = cli(
+        "eval", "--estimates", DATA / "estimates_3d.csv", "--truth", DATA / "truth_3d.csv", "--radius", "0.06"
+    )
     assert r.code == 0, r.err
     nums = eval_numbers(r.out)
     # frame 0 exact, frame 2 off by 0.05 m in z, frames 1 and 5 failed
@@ -170,9 +289,29 @@ def test_eval_of_golden_estimates(cli) -> None:  # type: ignore[no-untyped-def]
 
 def test_simulate_explicit_outputs_and_2d(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     paths = [tmp_path / "a.npz", tmp_path / "b.csv", tmp_path / "c.csv"]
-    r = cli("simulate", "--layout", "random", "--dim", "2", "--n-sensors", "6", "--frames", "15",
-            "--missing", "0.2", "--noise", "arrivals", "--seed", "9", "--sensors-out", paths[0],
-            "--tdoa-out", paths[1], "--truth-out", paths[2])
+    r = cli(
+        "simulate",
+        "--layout",
+        "random",
+        "--dim",
+        "2",
+        "--n-sensors",
+        "6",
+        "--frames",
+        "15",
+        "--missing",
+        "0.2",
+        "--noise",
+        "arrivals",
+        "--seed",
+        "9",
+        "--sensors-out",
+        paths[0],
+        "--tdoa-out",
+        paths[1],
+        "--truth-out",
+        paths[2],
+    )
     assert r.code == 0, r.err
     assert all(p.exists() for p in paths)
     s = read_sensors(paths[0])
@@ -205,12 +344,12 @@ def test_simulate_is_seeded() -> None:
 
 def test_room12_matches_the_rust_synth_module() -> None:
     src = (Path(__file__).parents[1] / "crates/hyperfix/src/synth.rs").read_text()
-    body = src[src.index("pub fn room12()"):]
+    body = src[src.index("pub fn room12()") :]
     body = body[: body.index("\n}\n")]
     x, y, z = 4.0, 4.6, 1.5
     env = {"x": x, "y": y, "z": z}
     rows = re.findall(r"Point::<3>::new\(([^)]*)\)", body)
-    rust = np.array([[eval(c, {}, env) for c in row.split(",")] for row in rows])  # noqa: S307
+    rust = np.array([[eval(c, {}, env) for c in row.split(",")] for row in rows])
     np.testing.assert_allclose(hyperfix.simulate(frames=1).sensors.positions, rust, rtol=0, atol=1e-15)
 
 
@@ -237,8 +376,18 @@ def test_demo_prints_the_table_and_writes_the_plot(cli, tmp_path: Path) -> None:
 def test_entry_point_runs_a_pipeline(tmp_path: Path) -> None:
     p = run_entry_point("simulate", "--frames", "10", "--out-dir", str(tmp_path))
     assert p.returncode == 0, p.stderr
-    p = run_entry_point("locate", "--sensors", "S.csv", "--tdoa", "M.csv", "--method", "chan-ho", "--out",
-                        "E.csv", cwd=tmp_path)
+    p = run_entry_point(
+        "locate",
+        "--sensors",
+        "S.csv",
+        "--tdoa",
+        "M.csv",
+        "--method",
+        "chan-ho",
+        "--out",
+        "E.csv",
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     p = run_entry_point("eval", "--estimates", "E.csv", "--truth", "T.csv", cwd=tmp_path)
     assert p.returncode == 0 and "within 0.15 m: 100.00 %" in p.stdout
@@ -250,6 +399,8 @@ def test_bench_is_a_thin_wrapper() -> None:
     root = Path(__file__).parents[1]
     if not (root / "benches" / "bench_locate.py").exists():
         pytest.skip("benches/bench_locate.py is not there yet")
-    p = run_entry_point("bench", "--", "--frames", "300", "--baseline-frames", "3", "--repeats", "1", cwd=root)
+    p = run_entry_point(
+        "bench", "--", "--frames", "300", "--baseline-frames", "3", "--repeats", "1", cwd=root
+    )
     assert p.returncode == 0, p.stderr
     assert "ml" in p.stdout and "spherical" in p.stdout

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
+import hyperfix
 import numpy as np
 import pytest
-
-import hyperfix
-from hyperfix import InputError
 from conftest import SEED, noiseless_instance
+from hyperfix import InputError
 
 
 def units(r: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -28,17 +27,19 @@ def test_pair_noise_bound_matches_numpy(dim: int) -> None:
     assert b.status == "ok" and b.noise == "pairs" and b.sigma == sigma
     np.testing.assert_allclose(b.matrix, expected, rtol=1e-9)
     assert b.rmse == pytest.approx(np.sqrt(np.trace(expected)), rel=1e-12)
-    w, v = np.linalg.eigh(expected)
+    w, _v = np.linalg.eigh(expected)
     np.testing.assert_allclose(b.axes, np.sqrt(w[::-1]), rtol=1e-9)
     # directions: unit columns with matrix @ d_k = axes_k^2 d_k
     for k in range(dim):
-        np.testing.assert_allclose(b.matrix @ b.directions[:, k], b.axes[k] ** 2 * b.directions[:, k],
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            b.matrix @ b.directions[:, k], b.axes[k] ** 2 * b.directions[:, k], atol=1e-12
+        )
     # a subset of pairs
     sub = np.array([[0, 1], [0, 2], [3, 1], [4, 5], [6, 0]])
     g = u[sub[:, 0]] - u[sub[:, 1]]
-    np.testing.assert_allclose(hyperfix.crb(r, s, sigma, pairs=sub).matrix,
-                               np.linalg.inv(g.T @ g / sigma**2), rtol=1e-9)
+    np.testing.assert_allclose(
+        hyperfix.crb(r, s, sigma, pairs=sub).matrix, np.linalg.inv(g.T @ g / sigma**2), rtol=1e-9
+    )
     assert "CrbResult(ok, rmse" in repr(b)
 
 
@@ -85,8 +86,9 @@ def test_ml_monte_carlo_rmse_is_within_10_percent_of_the_crb() -> None:
     i, j = np.triu_indices(12, 1)
     d = np.linalg.norm(r - s, axis=1)
     z = (d[i] - d[j])[None, :] + sigma * rng.standard_normal((trials, len(i)))
-    t = hyperfix.TdoaTable(np.repeat(np.arange(trials), len(i)), np.tile(i, trials), np.tile(j, trials),
-                           z.ravel())
+    t = hyperfix.TdoaTable(
+        np.repeat(np.arange(trials), len(i)), np.tile(i, trials), np.tile(j, trials), z.ravel()
+    )
     res = hyperfix.locate(r, t, method="ml")
     assert res.ok.all()
     rmse = np.sqrt(np.mean(np.sum((res.position - s) ** 2, axis=1)))

@@ -6,10 +6,10 @@ import os
 import shutil
 from pathlib import Path
 
+import hyperfix
 import numpy as np
 import pytest
-
-import hyperfix
+from conftest import DATA
 from hyperfix import EstimateTable, InputError, SensorTable, TdoaTable, TruthTable
 from hyperfix.io import (
     atomic_write,
@@ -22,7 +22,6 @@ from hyperfix.io import (
     write_tdoa,
     write_truth,
 )
-from conftest import DATA
 
 SUFFIXES = [".csv", ".npz", ".csv.gz"]
 
@@ -75,8 +74,27 @@ def test_estimates_rewrite_is_byte_exact(tmp_path: Path) -> None:
 
 
 def test_simulate_reproduces_the_golden_scene(tmp_path: Path, cli) -> None:  # type: ignore[no-untyped-def]
-    r = cli("simulate", "--layout", "random", "--dim", "2", "--n-sensors", "5", "--frames", "4",
-            "--sigma", "0.01", "--hypotheses", "2", "--missing", "0.1", "--seed", "7", "--out-dir", tmp_path)
+    r = cli(
+        "simulate",
+        "--layout",
+        "random",
+        "--dim",
+        "2",
+        "--n-sensors",
+        "5",
+        "--frames",
+        "4",
+        "--sigma",
+        "0.01",
+        "--hypotheses",
+        "2",
+        "--missing",
+        "0.1",
+        "--seed",
+        "7",
+        "--out-dir",
+        tmp_path,
+    )
     assert r.code == 0, r.err
     for name in ("S.csv", "M.csv", "T.csv"):
         assert (tmp_path / name).read_bytes() == (DATA / "golden_2d" / name).read_bytes(), name
@@ -149,8 +167,13 @@ def test_2d_and_3d_sensor_files_and_integer_ids(tmp_path: Path) -> None:
     t = read_tdoa(tmp_path / "M.csv", s)
     assert t.i.tolist() == [3, 1, 1] and t.j.tolist() == [0, 2, 0]
     # npz with integer id arrays
-    np.savez(tmp_path / "M.npz", frame=np.array([0, 0]), i=np.array([10, 1]), j=np.array([0, 2]),
-             z=np.array([0.1, 0.2]))
+    np.savez(
+        tmp_path / "M.npz",
+        frame=np.array([0, 0]),
+        i=np.array([10, 1]),
+        j=np.array([0, 2]),
+        z=np.array([0.1, 0.2]),
+    )
     t = read_tdoa(tmp_path / "M.npz", s)
     assert t.i.tolist() == [3, 1]
     # a z column that is empty everywhere means 2-D
@@ -215,8 +238,17 @@ def test_large_file_reads_through_the_fast_path(tmp_path: Path) -> None:
 
 def test_copy_of_golden_dir_is_usable_by_cli(tmp_path: Path, cli) -> None:  # type: ignore[no-untyped-def]
     shutil.copytree(DATA / "golden_2d", tmp_path / "g")
-    r = cli("locate", "--sensors", tmp_path / "g/S.csv", "--tdoa", tmp_path / "g/M.csv", "--method", "ml",
-            "--out", tmp_path / "E.csv")
+    r = cli(
+        "locate",
+        "--sensors",
+        tmp_path / "g/S.csv",
+        "--tdoa",
+        tmp_path / "g/M.csv",
+        "--method",
+        "ml",
+        "--out",
+        tmp_path / "E.csv",
+    )
     assert r.code == 0, r.err
     a = read_estimates(tmp_path / "E.csv")
     b = read_estimates(DATA / "golden_2d/E_ml.csv")

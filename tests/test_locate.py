@@ -5,12 +5,11 @@ from __future__ import annotations
 import doctest
 import importlib
 
+import hyperfix
 import numpy as np
 import pytest
-
-import hyperfix
-from hyperfix import InputError, LocateResult, SensorTable, TdoaTable
 from conftest import SEED, all_pair_tdoas, noiseless_instance
+from hyperfix import InputError, LocateResult, SensorTable, TdoaTable
 
 CLOSED_FORMS = ("spherical", "srls", "chan-ho", "plane")
 
@@ -44,8 +43,12 @@ def test_noiseless_frames_are_recovered_exactly(method: str, dim: int) -> None:
     truth = rng.uniform(-2.0, 2.0, (frames, dim))
     rows = [all_pair_tdoas(r, s) for s in truth]
     label = np.repeat(np.arange(frames) * 10, [len(x[0]) for x in rows])
-    t = TdoaTable(label, np.concatenate([x[0] for x in rows]), np.concatenate([x[1] for x in rows]),
-                  np.concatenate([x[2] for x in rows]))
+    t = TdoaTable(
+        label,
+        np.concatenate([x[0] for x in rows]),
+        np.concatenate([x[1] for x in rows]),
+        np.concatenate([x[2] for x in rows]),
+    )
     res = hyperfix.locate(r, t, method=method)
     assert res.status.tolist() == ["ok"] * frames, f"seed {SEED}"
     err = np.linalg.norm(res.position - truth, axis=1)
@@ -72,7 +75,9 @@ def test_result_fields_shapes_and_summary(room_scene: hyperfix.Scene) -> None:
     e = res[3]
     a, b = sc.tdoa.offsets[3], sc.tdoa.offsets[4]
     r = sc.sensors.positions
-    pred = np.linalg.norm(r[sc.tdoa.i[a:b]] - e.position, axis=1) - np.linalg.norm(r[sc.tdoa.j[a:b]] - e.position, axis=1)
+    pred = np.linalg.norm(r[sc.tdoa.i[a:b]] - e.position, axis=1) - np.linalg.norm(
+        r[sc.tdoa.j[a:b]] - e.position, axis=1
+    )
     np.testing.assert_allclose(e.residuals, sc.tdoa.z[a:b] - pred, atol=1e-12)
     np.testing.assert_allclose(e.cost, np.sum(e.residuals**2), rtol=1e-9)
     assert e.frame == int(res.frames[3]) and e.ok
@@ -90,8 +95,12 @@ def test_underdetermined_frame_is_a_status_not_an_error() -> None:
     i, j, z = all_pair_tdoas(r, s)
     frame = np.zeros(len(z), dtype=np.int64)
     # frame 1 has a single pair: underdetermined for every method.
-    t = TdoaTable(np.concatenate([frame, [1]]), np.concatenate([i, [0]]), np.concatenate([j, [1]]),
-                  np.concatenate([z, [0.1]]))
+    t = TdoaTable(
+        np.concatenate([frame, [1]]),
+        np.concatenate([i, [0]]),
+        np.concatenate([j, [1]]),
+        np.concatenate([z, [0.1]]),
+    )
     for method in hyperfix.METHODS:
         res = hyperfix.locate(r, t, method=method)
         assert res.status.tolist() == ["ok", "underdetermined"], method
@@ -101,8 +110,14 @@ def test_underdetermined_frame_is_a_status_not_an_error() -> None:
 
 
 def test_unsorted_frames_are_sorted_stably_and_keep_labels() -> None:
-    t = TdoaTable(frame=[5, 2, 5, 2], i=[0, 1, 2, 3], j=[1, 2, 3, 0], z=[0.5, 0.2, -0.5, -0.2],
-                  score=[1.0, 2.0, 3.0, 4.0], time=[0.5, 0.2, 0.5, 0.2])
+    t = TdoaTable(
+        frame=[5, 2, 5, 2],
+        i=[0, 1, 2, 3],
+        j=[1, 2, 3, 0],
+        z=[0.5, 0.2, -0.5, -0.2],
+        score=[1.0, 2.0, 3.0, 4.0],
+        time=[0.5, 0.2, 0.5, 0.2],
+    )
     assert t.labels.tolist() == [2, 5]
     assert t.frame.tolist() == [2, 2, 5, 5]
     assert t.i.tolist() == [1, 3, 0, 2]  # stable: input order within a frame
@@ -132,12 +147,22 @@ def test_locate_frame_and_options() -> None:
     r, s = noiseless_instance(rng, 7, 3)
     i, j, z = all_pair_tdoas(r, s, 0.01, rng)
     sensors = SensorTable([f"mic {k}" for k in range(7)], r)
-    e = hyperfix.locate_frame(sensors, i, j, z, method="ml", loss="huber", loss_scale=0.02,
-                              reference="mic 3", start=s + 0.3)
+    e = hyperfix.locate_frame(
+        sensors, i, j, z, method="ml", loss="huber", loss_scale=0.02, reference="mic 3", start=s + 0.3
+    )
     assert e.ok and np.linalg.norm(e.position - s) < 0.05
     assert e.residuals.shape == z.shape
-    e2 = hyperfix.locate_frame(r, i, j, z, method="ml", loss="truncated-l2", loss_scale=0.05,
-                               formulation="reference", noise="arrivals")
+    e2 = hyperfix.locate_frame(
+        r,
+        i,
+        j,
+        z,
+        method="ml",
+        loss="truncated-l2",
+        loss_scale=0.05,
+        formulation="reference",
+        noise="arrivals",
+    )
     assert e2.ok and np.linalg.norm(e2.position - s) < 0.05
     with pytest.raises(InputError, match="unknown sensor id 'mic 9'"):
         hyperfix.locate_frame(sensors, i, j, z, reference="mic 9")
@@ -161,7 +186,9 @@ def test_locate_frame_and_options() -> None:
 
 def test_measurement_errors_name_the_index() -> None:
     r = np.eye(4, 3)
-    with pytest.raises(InputError, match=r"measurement 1 \(frame 0\): sensor index out of range \(i = 0, j = 7"):
+    with pytest.raises(
+        InputError, match=r"measurement 1 \(frame 0\): sensor index out of range \(i = 0, j = 7"
+    ):
         hyperfix.locate(r, TdoaTable.single([0, 0], [1, 7], [0.1, 0.2]))
     with pytest.raises(InputError, match=r"measurement 1: i == j \(2\)"):
         TdoaTable.single([0, 2], [1, 2], [0.1, 0.2])
@@ -197,8 +224,9 @@ def test_minimal_returns_candidates_and_average_tdoa_is_consistent() -> None:
         cands = hyperfix.minimal_reference(r, d[1:] - d[0])
         assert 1 <= cands.shape[0] <= 2 and cands.shape[1] == dim
         assert np.linalg.norm(cands - s, axis=1).min() < 1e-7
-        res = hyperfix.locate(r, TdoaTable.single(np.arange(1, dim + 1), np.zeros(dim), d[1:] - d[0]),
-                              method="minimal")
+        res = hyperfix.locate(
+            r, TdoaTable.single(np.arange(1, dim + 1), np.zeros(dim), d[1:] - d[0]), method="minimal"
+        )
         assert res.n_candidates[0] == cands.shape[0]
     # averaging: a noisy complete graph projects to v with sum 0 whose differences fit the pairs.
     r, s = noiseless_instance(rng, 6, 3)

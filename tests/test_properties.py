@@ -12,15 +12,14 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import hyperfix
 import numpy as np
 import pytest
+from hyperfix import EstimateTable, InputError, SensorTable, TdoaTable, TruthTable
+from hyperfix.io import read_estimates, read_sensors, read_tdoa, read_truth
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-
-import hyperfix
-from hyperfix import EstimateTable, InputError, SensorTable, TdoaTable, TruthTable
-from hyperfix.io import read_estimates, read_sensors, read_tdoa, read_truth
 
 # ----------------------------------------------------------------------------------------------
 # (a) invariances
@@ -36,11 +35,13 @@ def rotation(dim: int, angles: list[float]) -> np.ndarray:
         return np.array([[c, -s], [s, c]])
     q = np.array(angles[:4]) + np.array([1e-3, 0.0, 0.0, 0.0])
     w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 @st.composite
@@ -64,8 +65,17 @@ def scenes(draw: st.DrawFn, star: bool) -> dict[str, Any]:
         angles[0] *= np.pi
     shift = np.array(draw(st.lists(st.floats(-100.0, 100.0), min_size=dim, max_size=dim)))
     swap = np.array(draw(st.lists(st.booleans(), min_size=len(i), max_size=len(i))))
-    return dict(r=r, s=s, i=i.astype(np.int64), j=j.astype(np.int64), z=z, rot=rotation(dim, angles),
-                shift=shift, swap=swap, seed=seed)
+    return {
+        "r": r,
+        "s": s,
+        "i": i.astype(np.int64),
+        "j": j.astype(np.int64),
+        "z": z,
+        "rot": rotation(dim, angles),
+        "shift": shift,
+        "swap": swap,
+        "seed": seed,
+    }
 
 
 def locate_one(r: np.ndarray, i: np.ndarray, j: np.ndarray, z: np.ndarray, method: str) -> np.ndarray:
@@ -80,8 +90,12 @@ def check_invariances(sc: dict[str, Any], method: str) -> None:
     base = locate_one(r, i, j, z, method)
     assume(np.linalg.norm(base - sc["s"]) < 0.5)
     moved = locate_one(r @ sc["rot"].T + sc["shift"], i, j, z, method)
-    np.testing.assert_allclose(moved, base @ sc["rot"].T + sc["shift"], atol=INVARIANCE_TOL,
-                               err_msg=f"rigid motion, seed {sc['seed']}")
+    np.testing.assert_allclose(
+        moved,
+        base @ sc["rot"].T + sc["shift"],
+        atol=INVARIANCE_TOL,
+        err_msg=f"rigid motion, seed {sc['seed']}",
+    )
     w = sc["swap"]
     swapped = locate_one(r, np.where(w, j, i), np.where(w, i, j), np.where(w, -z, z), method)
     np.testing.assert_allclose(swapped, base, atol=INVARIANCE_TOL, err_msg=f"i <-> j, seed {sc['seed']}")
@@ -114,10 +128,16 @@ FLOATS = st.one_of(
 
 def float_arrays(max_dims: int = 2) -> st.SearchStrategy[Any]:
     return st.one_of(
-        hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=max_dims, min_side=0, max_side=6),
-                   elements=FLOATS),
-        hnp.arrays(np.int64, hnp.array_shapes(min_dims=1, max_dims=max_dims, min_side=0, max_side=6),
-                   elements=st.integers(-3, 8)),
+        hnp.arrays(
+            np.float64,
+            hnp.array_shapes(min_dims=0, max_dims=max_dims, min_side=0, max_side=6),
+            elements=FLOATS,
+        ),
+        hnp.arrays(
+            np.int64,
+            hnp.array_shapes(min_dims=1, max_dims=max_dims, min_side=0, max_side=6),
+            elements=st.integers(-3, 8),
+        ),
         st.lists(FLOATS, max_size=5),
         st.sampled_from([None, "abc", [[1.0, 2.0], [3.0]], True, {"a": 1}]),
     )
@@ -127,7 +147,9 @@ def index_arrays(n: int) -> st.SearchStrategy[Any]:
     return st.one_of(
         hnp.arrays(np.int64, st.just((n,)), elements=st.integers(-2, 8)),
         hnp.arrays(np.float64, st.just((n,)), elements=st.sampled_from([0.0, 1.0, 2.5, np.nan, 3.0])),
-        hnp.arrays(np.int64, hnp.array_shapes(min_dims=1, max_dims=2, max_side=5), elements=st.integers(0, 5)),
+        hnp.arrays(
+            np.int64, hnp.array_shapes(min_dims=1, max_dims=2, max_side=5), elements=st.integers(0, 5)
+        ),
         hnp.arrays(np.uint64, st.just((n,)), elements=st.sampled_from([0, 1, 2**64 - 1])),
         st.sampled_from([None, "x", [0.5], [True, False]]),
     )
@@ -194,7 +216,7 @@ def problems(draw: st.DrawFn) -> dict[str, Any]:
     frame = np.sort(draw(hnp.arrays(np.int64, (p,), elements=st.integers(-3, 3))))
     score = draw(st.one_of(st.none(), hnp.arrays(np.float64, (p,), elements=GOOD_FLOATS)))
     starts = None
-    out = dict(sensors=sensors, frame=frame, i=i, j=j, z=z, score=score, dim=dim)
+    out = {"sensors": sensors, "frame": frame, "i": i, "j": j, "z": z, "score": score, "dim": dim}
     kind = draw(st.sampled_from(["none"] * 6 + ["sensors", "i", "z", "score", "shape", "starts", "dtype"]))
     if kind == "sensors":
         out["sensors"] = draw(float_arrays())
@@ -217,7 +239,9 @@ def test_locate_random_arrays(pb: dict[str, Any], opts: dict[str, Any], threads:
     table = only_input_errors(TdoaTable, pb["frame"], pb["i"], pb["j"], pb["z"], score=pb["score"])
     if table is None:
         return
-    res = only_input_errors(hyperfix.locate, pb["sensors"], table, starts=pb["starts"], threads=threads, **opts)
+    res = only_input_errors(
+        hyperfix.locate, pb["sensors"], table, starts=pb["starts"], threads=threads, **opts
+    )
     if res is not None:
         assert len(res) == table.n_frames and res.position.shape[0] == table.n_frames
         assert res.residuals.shape == (len(table),)
@@ -230,17 +254,32 @@ def test_locate_random_arrays(pb: dict[str, Any], opts: dict[str, Any], threads:
 
 @given(pb=problems(), opts=options(), start=st.one_of(st.none(), float_arrays(1)))
 def test_locate_frame_random_arrays(pb: dict[str, Any], opts: dict[str, Any], start: Any) -> None:
-    e = only_input_errors(hyperfix.locate_frame, pb["sensors"], pb["i"], pb["j"], pb["z"], scores=pb["score"],
-                          start=start, **opts)
+    e = only_input_errors(
+        hyperfix.locate_frame,
+        pb["sensors"],
+        pb["i"],
+        pb["j"],
+        pb["z"],
+        scores=pb["score"],
+        start=start,
+        **opts,
+    )
     if e is not None:
         assert e.status in hyperfix.STATUS_NAMES
         repr(e)
 
 
-@given(sensors=float_arrays(), source=float_arrays(1), sigma=st.one_of(FLOATS, st.just("1")),
-       noise=st.sampled_from(["pairs", "arrivals", "x"]),
-       pairs=st.one_of(st.none(), float_arrays(), hnp.arrays(np.int64, st.tuples(st.integers(0, 5), st.just(2)),
-                                                             elements=st.integers(-1, 6))))
+@given(
+    sensors=float_arrays(),
+    source=float_arrays(1),
+    sigma=st.one_of(FLOATS, st.just("1")),
+    noise=st.sampled_from(["pairs", "arrivals", "x"]),
+    pairs=st.one_of(
+        st.none(),
+        float_arrays(),
+        hnp.arrays(np.int64, st.tuples(st.integers(0, 5), st.just(2)), elements=st.integers(-1, 6)),
+    ),
+)
 def test_crb_random_arrays(sensors: Any, source: Any, sigma: Any, noise: str, pairs: Any) -> None:
     b = only_input_errors(hyperfix.crb, sensors, source, sigma, noise=noise, pairs=pairs)
     if b is not None:
@@ -251,8 +290,14 @@ def test_crb_random_arrays(sensors: Any, source: Any, sigma: Any, noise: str, pa
 @given(n=st.one_of(st.integers(-2, 10**12), st.just(2.5), st.just("3")), data=st.data())
 def test_average_tdoa_random_arrays(n: Any, data: st.DataObject) -> None:
     p = data.draw(st.integers(0, 8))
-    a = only_input_errors(hyperfix.average_tdoa, n, data.draw(index_arrays(p)), data.draw(index_arrays(p)),
-                          data.draw(float_arrays(1)), weights=data.draw(st.one_of(st.none(), float_arrays(1))))
+    a = only_input_errors(
+        hyperfix.average_tdoa,
+        n,
+        data.draw(index_arrays(p)),
+        data.draw(index_arrays(p)),
+        data.draw(float_arrays(1)),
+        weights=data.draw(st.one_of(st.none(), float_arrays(1))),
+    )
     if a is not None:
         assert a.sensors.shape == a.v.shape
 
@@ -270,11 +315,19 @@ def test_speed_of_sound_random(c: Any) -> None:
     assert v is None or (np.isfinite(v) and v > 0)
 
 
-@given(ids=st.one_of(st.lists(st.one_of(st.text(max_size=3), st.integers(0, 3)), max_size=5), st.just("ab"),
-                     st.none()),
-       pos=float_arrays(), frame=index_arrays(3), position=float_arrays(),
-       status=st.lists(st.sampled_from(["ok", "degenerate", "lost", ""]), max_size=4), cost=float_arrays(1))
-def test_table_constructors_random(ids: Any, pos: Any, frame: Any, position: Any, status: Any, cost: Any) -> None:
+@given(
+    ids=st.one_of(
+        st.lists(st.one_of(st.text(max_size=3), st.integers(0, 3)), max_size=5), st.just("ab"), st.none()
+    ),
+    pos=float_arrays(),
+    frame=index_arrays(3),
+    position=float_arrays(),
+    status=st.lists(st.sampled_from(["ok", "degenerate", "lost", ""]), max_size=4),
+    cost=float_arrays(1),
+)
+def test_table_constructors_random(
+    ids: Any, pos: Any, frame: Any, position: Any, status: Any, cost: Any
+) -> None:
     only_input_errors(SensorTable, ids, pos)
     only_input_errors(TruthTable, frame, position)
     est = only_input_errors(EstimateTable, frame, position, status, cost)
@@ -283,19 +336,24 @@ def test_table_constructors_random(ids: Any, pos: Any, frame: Any, position: Any
         only_input_errors(hyperfix.evaluate, est, truth, radius=0.1)
 
 
-@given(kwargs=st.fixed_dictionaries({}, optional={
-    "layout": st.sampled_from(["room12", "random", "ring"]),
-    "dim": st.sampled_from([2, 3, 4, 2.0]),
-    "n_sensors": st.integers(-1, 8),
-    "frames": st.integers(-1, 6),
-    "sigma": FLOATS,
-    "noise": st.sampled_from(["pairs", "arrivals", "pink"]),
-    "missing": FLOATS,
-    "outliers": FLOATS,
-    "hypotheses": st.integers(-1, 4),
-    "frame_rate": FLOATS,
-    "seed": st.integers(-1, 2**40),
-}))
+@given(
+    kwargs=st.fixed_dictionaries(
+        {},
+        optional={
+            "layout": st.sampled_from(["room12", "random", "ring"]),
+            "dim": st.sampled_from([2, 3, 4, 2.0]),
+            "n_sensors": st.integers(-1, 8),
+            "frames": st.integers(-1, 6),
+            "sigma": FLOATS,
+            "noise": st.sampled_from(["pairs", "arrivals", "pink"]),
+            "missing": FLOATS,
+            "outliers": FLOATS,
+            "hypotheses": st.integers(-1, 4),
+            "frame_rate": FLOATS,
+            "seed": st.integers(-1, 2**40),
+        },
+    )
+)
 def test_simulate_random_arguments(kwargs: dict[str, Any]) -> None:
     sc = only_input_errors(hyperfix.simulate, **kwargs)
     if sc is not None:
@@ -303,16 +361,31 @@ def test_simulate_random_arguments(kwargs: dict[str, Any]) -> None:
         assert len(res) == sc.tdoa.n_frames
 
 
-CELLS = st.one_of(st.sampled_from(["", "0", "1", "-2.5", "nan", "inf", "a", "b", "ok", "1e400", " ", '"x,y"']),
-                  st.text(alphabet="ab01,.-e \"", max_size=6))
-HEADERS = st.sampled_from([
-    "id,x,y", "id,x,y,z", "frame,i,j,z", "frame,i,j,tau,score,time", "frame,x,y,status,cost",
-    "frame,x,y,z,status,cost,n_inliers,sx,sy,sz", "frame,x,y", "x,y", "", "id,id,x",
-])
+CELLS = st.one_of(
+    st.sampled_from(["", "0", "1", "-2.5", "nan", "inf", "a", "b", "ok", "1e400", " ", '"x,y"']),
+    st.text(alphabet='ab01,.-e "', max_size=6),
+)
+HEADERS = st.sampled_from(
+    [
+        "id,x,y",
+        "id,x,y,z",
+        "frame,i,j,z",
+        "frame,i,j,tau,score,time",
+        "frame,x,y,status,cost",
+        "frame,x,y,z,status,cost,n_inliers,sx,sy,sz",
+        "frame,x,y",
+        "x,y",
+        "",
+        "id,id,x",
+    ]
+)
 
 
-@given(header=HEADERS, rows=st.lists(st.lists(CELLS, min_size=0, max_size=6), max_size=5),
-       newline=st.sampled_from(["\n", "\r\n"]))
+@given(
+    header=HEADERS,
+    rows=st.lists(st.lists(CELLS, min_size=0, max_size=6), max_size=5),
+    newline=st.sampled_from(["\n", "\r\n"]),
+)
 def test_readers_random_files(header: str, rows: list[list[str]], newline: str) -> None:
     text = newline.join([header] + [",".join(r) for r in rows]) + newline
     sensors = SensorTable(["a", "b", "0", "1"], np.eye(4, 3))

@@ -5,6 +5,19 @@ from typing import Final, Literal, TypedDict
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "LOSSES",
+    "METHODS",
+    "SPEED_OF_SOUND_DEFAULT",
+    "STATUS_NAMES",
+    "InputError",
+    "__version__",
+    "average_tdoa",
+    "crb",
+    "locate_batch",
+    "minimal_reference",
+    "speed_of_sound",
+]
 __version__: Final[str]
 STATUS_NAMES: Final[list[str]]
 METHODS: Final[list[str]]

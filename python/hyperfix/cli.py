@@ -83,8 +83,10 @@ def cmd_locate(args: argparse.Namespace) -> int:
     dt = time.perf_counter() - t0
     write_estimates(args.out, res)
     n_ok = int(res.ok.sum())
-    print(f"located {len(res)} frames with {args.method}: {n_ok} ok, {len(res) - n_ok} failed "
-          f"({dt:.3f} s) -> {args.out}")
+    print(
+        f"located {len(res)} frames with {args.method}: {n_ok} ok, {len(res) - n_ok} failed "
+        f"({dt:.3f} s) -> {args.out}"
+    )
     return 0
 
 
@@ -96,19 +98,30 @@ def cmd_crb(args: argparse.Namespace) -> int:
     sensors = read_sensors(args.sensors)
     source = _parse_point(args.source, "--source")
     if source.shape[0] != sensors.dimension:
-        raise InputError(f"--source has {source.shape[0]} coordinates but the sensors in {args.sensors} "
-                         f"are {sensors.dimension}-D")
+        raise InputError(
+            f"--source has {source.shape[0]} coordinates but the sensors in {args.sensors} "
+            f"are {sensors.dimension}-D"
+        )
     b = crb(sensors, source, args.sigma, noise=args.noise)
     if args.json:
-        print(json.dumps({"matrix": b.matrix.tolist(), "rmse": b.rmse, "axes": b.axes.tolist(),
-                          "directions": b.directions.tolist(), "status": b.status, "noise": b.noise,
-                          "sigma": b.sigma}))
+        print(
+            json.dumps(
+                {
+                    "matrix": b.matrix.tolist(),
+                    "rmse": b.rmse,
+                    "axes": b.axes.tolist(),
+                    "directions": b.directions.tolist(),
+                    "status": b.status,
+                    "noise": b.noise,
+                    "sigma": b.sigma,
+                }
+            )
+        )
         return 0
     n = len(sensors)
     pairs = n * (n - 1) // 2
     src = ", ".join(f"{v:g}" for v in source)
-    print(f"CRB at source ({src}) m: {n} sensors, {b.noise} noise "
-          f"({pairs} pairs), sigma {b.sigma:g} m")
+    print(f"CRB at source ({src}) m: {n} sensors, {b.noise} noise ({pairs} pairs), sigma {b.sigma:g} m")
     print("matrix (m^2):")
     for row in b.matrix:
         print("  " + " ".join(f"{v:14.6e}" for v in row))
@@ -128,8 +141,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
     est = read_estimates(args.estimates)
     truth = read_truth(args.truth)
-    ev = evaluate(est, truth, radius=args.radius, estimates_name=str(args.estimates),
-                  truth_name=str(args.truth))
+    ev = evaluate(
+        est, truth, radius=args.radius, estimates_name=str(args.estimates), truth_name=str(args.truth)
+    )
     if args.json:
         print(json.dumps(ev.as_dict()))
         return 0
@@ -149,13 +163,24 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from hyperfix.simulate import simulate, write_scene
 
     c = _speed_of_sound(args)
-    scene = simulate(layout=args.layout, dim=args.dim, n_sensors=args.n_sensors, frames=args.frames,
-                     sigma=args.sigma, noise=args.noise, missing=args.missing, outliers=args.outliers,
-                     hypotheses=args.hypotheses, frame_rate=args.frame_rate, seed=args.seed)
+    scene = simulate(
+        layout=args.layout,
+        dim=args.dim,
+        n_sensors=args.n_sensors,
+        frames=args.frames,
+        sigma=args.sigma,
+        noise=args.noise,
+        missing=args.missing,
+        outliers=args.outliers,
+        hypotheses=args.hypotheses,
+        frame_rate=args.frame_rate,
+        seed=args.seed,
+    )
     out_dir = Path(args.out_dir)
-    targets = [Path(p) if p is not None else out_dir / default
-               for p, default in ((args.sensors_out, "S.csv"), (args.tdoa_out, "M.csv"),
-                                  (args.truth_out, "T.csv"))]
+    targets = [
+        Path(p) if p is not None else out_dir / default
+        for p, default in ((args.sensors_out, "S.csv"), (args.tdoa_out, "M.csv"), (args.truth_out, "T.csv"))
+    ]
     if len({os.path.abspath(t) for t in targets}) != 3:
         raise InputError("simulate: --sensors-out, --tdoa-out and --truth-out must be different files")
     needs_dir = [t.parent for t in targets if t.parent == out_dir]
@@ -178,8 +203,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """``hyperfix demo``: every method on the simulated room."""
     from hyperfix.demo import run_demo
 
-    run_demo(args.out_dir, frames=args.frames, sigma=args.sigma, noise=args.noise, seed=args.seed,
-             threads=args.threads, plot=not args.no_plot)
+    run_demo(
+        args.out_dir,
+        frames=args.frames,
+        sigma=args.sigma,
+        noise=args.noise,
+        seed=args.seed,
+        threads=args.threads,
+        plot=not args.no_plot,
+    )
     return 0
 
 
@@ -207,10 +239,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _add_speed(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--speed-of-sound", type=float, default=SPEED_OF_SOUND_DEFAULT, metavar="C",
-                   help=f"speed of sound in m/s for tau columns (default {SPEED_OF_SOUND_DEFAULT:g})")
-    g.add_argument("--temperature", type=float, default=None, metavar="T",
-                   help="air temperature in degrees C: c = 331.3 sqrt(1 + T / 273.15) m/s")
+    g.add_argument(
+        "--speed-of-sound",
+        type=float,
+        default=SPEED_OF_SOUND_DEFAULT,
+        metavar="C",
+        help=f"speed of sound in m/s for tau columns (default {SPEED_OF_SOUND_DEFAULT:g})",
+    )
+    g.add_argument(
+        "--temperature",
+        type=float,
+        default=None,
+        metavar="T",
+        help="air temperature in degrees C: c = 331.3 sqrt(1 + T / 273.15) m/s",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -223,38 +265,70 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"hyperfix {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    p = sub.add_parser("locate", help="locate the source of every frame of a TDOA file",
-                       description="Writes frame,x,y[,z],status,cost,n_inliers,sx,sy[,sz]: one row per "
-                       "input frame; failed frames have empty coordinates and their status.")
+    p = sub.add_parser(
+        "locate",
+        help="locate the source of every frame of a TDOA file",
+        description="Writes frame,x,y[,z],status,cost,n_inliers,sx,sy[,sz]: one row per "
+        "input frame; failed frames have empty coordinates and their status.",
+    )
     p.add_argument("--sensors", required=True, metavar="S.csv", help="sensors: id,x,y[,z]")
     p.add_argument("--tdoa", required=True, metavar="M.csv", help="TDOAs: frame,i,j,z|tau[,score][,time]")
     p.add_argument("--method", choices=METHODS, default="ml", help="estimator (default ml)")
-    p.add_argument("--loss", choices=list(LOSSES) + list(LOSS_ALIASES), default="l2",
-                   help="loss of the ml method (default l2)")
-    p.add_argument("--loss-scale", type=float, default=None, metavar="X",
-                   help="loss scale in metres (needed by huber, cauchy, tl2, tl1)")
+    p.add_argument(
+        "--loss",
+        choices=list(LOSSES) + list(LOSS_ALIASES),
+        default="l2",
+        help="loss of the ml method (default l2)",
+    )
+    p.add_argument(
+        "--loss-scale",
+        type=float,
+        default=None,
+        metavar="X",
+        help="loss scale in metres (needed by huber, cauchy, tl2, tl1)",
+    )
     _add_speed(p)
-    p.add_argument("--sign", choices=("i-minus-j", "j-minus-i"), default="i-minus-j",
-                   help="sign convention of the file: i-minus-j (tau = t_i - t_j, hyperfix's) or "
-                   "j-minus-i (tau = t_j - t_i, negated on reading)")
+    p.add_argument(
+        "--sign",
+        choices=("i-minus-j", "j-minus-i"),
+        default="i-minus-j",
+        help="sign convention of the file: i-minus-j (tau = t_i - t_j, hyperfix's) or "
+        "j-minus-i (tau = t_j - t_i, negated on reading)",
+    )
     p.add_argument("--reference", default=None, metavar="ID", help="reference sensor id")
     p.add_argument("--noise", choices=NOISE_MODELS, default="pairs", help="noise model (default pairs)")
-    p.add_argument("--sigma", type=float, default=None, metavar="M",
-                   help="noise std in metres for the covariance (default: from the residuals)")
-    p.add_argument("--formulation", choices=FORMULATIONS, default="pairs",
-                   help="ML objective (default pairs)")
+    p.add_argument(
+        "--sigma",
+        type=float,
+        default=None,
+        metavar="M",
+        help="noise std in metres for the covariance (default: from the residuals)",
+    )
+    p.add_argument(
+        "--formulation", choices=FORMULATIONS, default="pairs", help="ML objective (default pairs)"
+    )
     p.add_argument("--max-iterations", type=int, default=100, metavar="K", help="LM iteration limit")
-    p.add_argument("--threads", type=int, default=None, metavar="N", help="worker threads (default: all cores)")
+    p.add_argument(
+        "--threads", type=int, default=None, metavar="N", help="worker threads (default: all cores)"
+    )
     p.add_argument("--out", required=True, metavar="E.csv", help="estimates file to write")
     p.set_defaults(func=cmd_locate)
 
     p = sub.add_parser("crb", help="Cramér-Rao bound at a source position")
     p.add_argument("--sensors", required=True, metavar="S.csv")
-    p.add_argument("--source", required=True, metavar="X,Y[,Z]",
-                   help="source position in metres (write --source=-1,2 for a leading minus)")
+    p.add_argument(
+        "--source",
+        required=True,
+        metavar="X,Y[,Z]",
+        help="source position in metres (write --source=-1,2 for a leading minus)",
+    )
     p.add_argument("--sigma", required=True, type=float, metavar="METRES", help="noise std (m)")
-    p.add_argument("--noise", choices=NOISE_MODELS, default="pairs",
-                   help="pairs: all N(N-1)/2 pairs independent; arrivals: per-sensor arrival noise")
+    p.add_argument(
+        "--noise",
+        choices=NOISE_MODELS,
+        default="pairs",
+        help="pairs: all N(N-1)/2 pairs independent; arrivals: per-sensor arrival noise",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_crb)
 
@@ -266,22 +340,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("simulate", help="write S.csv, M.csv and T.csv of a seeded scene")
-    p.add_argument("--layout", choices=("room12", "random"), default="room12",
-                   help="room12: 12 microphones in a 4.0 x 4.6 x 1.5 m room (3-D); random: uniform in it")
+    p.add_argument(
+        "--layout",
+        choices=("room12", "random"),
+        default="room12",
+        help="room12: 12 microphones in a 4.0 x 4.6 x 1.5 m room (3-D); random: uniform in it",
+    )
     p.add_argument("--dim", type=int, choices=(2, 3), default=3)
     p.add_argument("--n-sensors", type=int, default=12, metavar="N", help="sensors of the random layout")
     p.add_argument("--frames", type=int, default=100, metavar="F")
-    p.add_argument("--sigma", type=float, default=0.01, metavar="M", help="noise std in metres (default 0.01)")
+    p.add_argument(
+        "--sigma", type=float, default=0.01, metavar="M", help="noise std in metres (default 0.01)"
+    )
     p.add_argument("--noise", choices=NOISE_MODELS, default="pairs")
     p.add_argument("--missing", type=float, default=0.0, metavar="FRAC", help="fraction of pairs dropped")
-    p.add_argument("--outliers", type=float, default=0.0, metavar="FRAC",
-                   help="fraction of pairs replaced by uniform outliers")
-    p.add_argument("--hypotheses", type=int, default=1, metavar="K",
-                   help="rows per pair; the extra ones are outliers, with a score column")
-    p.add_argument("--frame-rate", type=float, default=10.0, metavar="HZ", help="frames per second (time column)")
+    p.add_argument(
+        "--outliers",
+        type=float,
+        default=0.0,
+        metavar="FRAC",
+        help="fraction of pairs replaced by uniform outliers",
+    )
+    p.add_argument(
+        "--hypotheses",
+        type=int,
+        default=1,
+        metavar="K",
+        help="rows per pair; the extra ones are outliers, with a score column",
+    )
+    p.add_argument(
+        "--frame-rate", type=float, default=10.0, metavar="HZ", help="frames per second (time column)"
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--units", choices=("z", "tau"), default="z",
-                   help="write z in metres (default) or tau in seconds")
+    p.add_argument(
+        "--units", choices=("z", "tau"), default="z", help="write z in metres (default) or tau in seconds"
+    )
     _add_speed(p)
     p.add_argument("--out-dir", default=".", metavar="DIR", help="directory of S.csv, M.csv, T.csv")
     p.add_argument("--sensors-out", default=None, metavar="PATH")
@@ -292,7 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="simulate the 12-microphone room and compare every method")
     p.add_argument("--out-dir", default="out/demo", metavar="DIR")
     p.add_argument("--frames", type=int, default=300, metavar="N")
-    p.add_argument("--sigma", type=float, default=0.01, metavar="M", help="noise std in metres (default 0.01)")
+    p.add_argument(
+        "--sigma", type=float, default=0.01, metavar="M", help="noise std in metres (default 0.01)"
+    )
     p.add_argument("--noise", choices=NOISE_MODELS, default="pairs")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=None, metavar="N")

@@ -7,8 +7,8 @@ import numpy.typing as npt
 
 from hyperfix import _core
 from hyperfix._core import InputError
-from hyperfix.results import CrbResult, SensorTable, as_choice, as_float, as_float_array, as_index_array
 from hyperfix.locate import NOISE_MODELS, _sensor_positions
+from hyperfix.results import CrbResult, SensorTable, as_choice, as_float, as_float_array, as_index_array
 
 __all__ = ["crb"]
 

@@ -45,9 +45,18 @@ def crb_rmse(sensors: SensorTable, truth: TruthTable, sigma: float, noise: str) 
 def _row(method: str, res: LocateResult, truth: TruthTable, bound: np.ndarray, seconds: float) -> DemoRow:
     ev = evaluate(res, truth, radius=DEMO_RADIUS)
     ok = res.ok
-    ratio = float(np.sqrt(np.nanmean(ev.errors[ok] ** 2) / np.mean(bound[ok] ** 2))) if ok.any() else float("nan")
-    return DemoRow(method, int(ok.sum()), ev.median, ev.p95, ev.within, ratio,
-                   len(res) / seconds if seconds > 0 else float("inf"))
+    ratio = (
+        float(np.sqrt(np.nanmean(ev.errors[ok] ** 2) / np.mean(bound[ok] ** 2))) if ok.any() else float("nan")
+    )
+    return DemoRow(
+        method,
+        int(ok.sum()),
+        ev.median,
+        ev.p95,
+        ev.within,
+        ratio,
+        len(res) / seconds if seconds > 0 else float("inf"),
+    )
 
 
 def format_table(rows: list[DemoRow]) -> str:
@@ -55,8 +64,10 @@ def format_table(rows: list[DemoRow]) -> str:
     head = f"{'method':<10} {'ok':>5} {'median cm':>10} {'p95 cm':>8} {'% <15 cm':>9} {'RMSE/CRB':>9} {'frames/s':>10}"
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r.method:<10} {r.n_ok:>5d} {100 * r.median:>10.2f} {100 * r.p95:>8.2f} "
-                     f"{r.within:>9.1f} {r.rmse_over_crb:>9.2f} {r.frames_per_s:>10.3g}")
+        lines.append(
+            f"{r.method:<10} {r.n_ok:>5d} {100 * r.median:>10.2f} {100 * r.p95:>8.2f} "
+            f"{r.within:>9.1f} {r.rmse_over_crb:>9.2f} {r.frames_per_s:>10.3g}"
+        )
     return "\n".join(lines)
 
 
@@ -106,9 +117,12 @@ def run_demo(
     bound = crb_rmse(scene.sensors, scene.truth, sigma, noise)
     x, y, z = ROOM_SIZE
     n = len(scene.sensors)
-    print(f"hyperfix demo: {n} microphones in a {x} x {y} x {z} m room, {len(scene.truth)} frames of a "
-          f"moving source, {n * (n - 1) // 2} pairs per frame, sigma {100 * sigma:g} cm ({noise} noise), "
-          f"seed {seed}", file=out)
+    print(
+        f"hyperfix demo: {n} microphones in a {x} x {y} x {z} m room, {len(scene.truth)} frames of a "
+        f"moving source, {n * (n - 1) // 2} pairs per frame, sigma {100 * sigma:g} cm ({noise} noise), "
+        f"seed {seed}",
+        file=out,
+    )
     rows: list[DemoRow] = []
     paths: dict[str, np.ndarray] = {}
     for method in METHODS:
@@ -124,8 +138,13 @@ def run_demo(
     if plot:
         from hyperfix.plot import plot_paths
 
-        plot_paths(d / "paths.png", scene.truth.position, paths, sensors=scene.sensors.positions,
-                   title=f"hyperfix demo: {len(scene.truth)} frames, sigma {100 * sigma:g} cm")
+        plot_paths(
+            d / "paths.png",
+            scene.truth.position,
+            paths,
+            sensors=scene.sensors.positions,
+            title=f"hyperfix demo: {len(scene.truth)} frames, sigma {100 * sigma:g} cm",
+        )
         written += ", paths.png"
     print(f"wrote {written} in {d}", file=out)
     return rows

@@ -106,11 +106,12 @@ class _Source:
         x = v.iloc[k] if hasattr(v, "iloc") else v[k]
         return str(x)
 
-    def floats(self, col: str, *, empty_ok: bool | np.ndarray = False) -> np.ndarray:
+    def floats(self, col: str, *, empty_ok: bool | np.ndarray = False) -> npt.NDArray[np.float64]:
         """The column as float64; empty cells are NaN, allowed only where ``empty_ok``."""
         import pandas as pd
 
         v = self.columns[col]
+        out: npt.NDArray[np.float64]
         if self.csv:
             if v.dtype.kind in "iuf":
                 out = v.to_numpy(dtype=np.float64)
@@ -152,7 +153,8 @@ class _Source:
         v = self.columns[col]
         raw = v.to_numpy() if self.csv else np.asarray(v)
         if raw.dtype.kind == "i":
-            return np.ascontiguousarray(raw, dtype=np.int64)
+            out: np.ndarray = np.ascontiguousarray(raw, dtype=np.int64)
+            return out
         if raw.dtype.kind == "u":
             big = raw > np.iinfo(np.int64).max
             if big.any():
@@ -206,7 +208,7 @@ class _Source:
             if idx[k] == -2:
                 raise self.error(k, col, "empty value")
             where = f" (not in {sensors.source})" if sensors.source else ""
-            raise self.error(k, col, f"unknown sensor id {cats[codes[k]]!r}{where}")
+            raise self.error(k, col, f"unknown sensor id {str(cats[codes[k]])!r}{where}")
         return idx
 
 
@@ -222,8 +224,9 @@ def _check_exists(path: PathLike) -> tuple[Path, str]:
     return p, name
 
 
-def _check_header(name: str, header: Sequence[str], spec: tuple[tuple[str, ...], tuple[str, ...]],
-                  line: str = "line 1, ") -> None:
+def _check_header(
+    name: str, header: Sequence[str], spec: tuple[tuple[str, ...], tuple[str, ...]], line: str = "line 1, "
+) -> None:
     required, optional = spec
     expected = ",".join(required) + "".join(f"[,{c}]" for c in optional)
     seen: set[str] = set()
@@ -240,15 +243,24 @@ def _check_header(name: str, header: Sequence[str], spec: tuple[tuple[str, ...],
             raise InputError(f"{name}: missing column '{c}' (expected {expected})")
 
 
-def _open_columns(path: PathLike, spec: tuple[tuple[str, ...], tuple[str, ...]],
-                  categorical: Sequence[str] = (), text: Sequence[str] = ()) -> _Source:
+def _open_columns(
+    path: PathLike,
+    spec: tuple[tuple[str, ...], tuple[str, ...]],
+    categorical: Sequence[str] = (),
+    text: Sequence[str] = (),
+) -> _Source:
     p, name = _check_exists(path)
     if p.name.lower().endswith(".npz"):
         return _open_npz(p, name, spec)
     import pandas as pd
 
-    common: dict[str, Any] = dict(skipinitialspace=True, keep_default_na=False, na_values=[""],
-                                  engine="c", encoding="utf-8-sig")
+    common: dict[str, Any] = {
+        "skipinitialspace": True,
+        "keep_default_na": False,
+        "na_values": [""],
+        "engine": "c",
+        "encoding": "utf-8-sig",
+    }
     try:
         head = pd.read_csv(p, header=None, nrows=1, dtype=str, **common)
     except pd.errors.EmptyDataError:
@@ -264,8 +276,9 @@ def _open_columns(path: PathLike, spec: tuple[tuple[str, ...], tuple[str, ...]],
             # index_col=False: a first row with extra fields must not become an index; pandas
             # then warns (and would drop the extra fields), which is an error here.
             warnings.simplefilter("error", pd.errors.ParserWarning)
-            df = pd.read_csv(p, header=0, names=header, dtype=dtype, index_col=False,
-                             skip_blank_lines=False, **common)
+            df = pd.read_csv(
+                p, header=0, names=header, dtype=dtype, index_col=False, skip_blank_lines=False, **common
+            )
     except pd.errors.ParserWarning:
         raise _too_many_fields(p, name, len(header)) from None
     except pd.errors.EmptyDataError:
@@ -274,8 +287,9 @@ def _open_columns(path: PathLike, spec: tuple[tuple[str, ...], tuple[str, ...]],
         msg = str(e).strip().replace("C error: ", "")
         m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", msg)
         if m:
-            raise InputError(f"{name}, line {m.group(2)}: expected {m.group(1)} fields (the header's), "
-                             f"saw {m.group(3)}") from None
+            raise InputError(
+                f"{name}, line {m.group(2)}: expected {m.group(1)} fields (the header's), saw {m.group(3)}"
+            ) from None
         raise InputError(f"{name}: {msg}") from None
     blank = df.isna().all(axis=1).to_numpy()
     if blank.any():
@@ -292,8 +306,9 @@ def _too_many_fields(p: Path, name: str, n_header: int) -> InputError:
         with open(p, newline="", encoding="utf-8-sig", errors="replace") as fh:
             for line, row in enumerate(csv.reader(fh), start=1):
                 if len(row) > n_header:
-                    return InputError(f"{name}, line {line}: expected {n_header} fields (the header's), "
-                                      f"saw {len(row)}")
+                    return InputError(
+                        f"{name}, line {line}: expected {n_header} fields (the header's), saw {len(row)}"
+                    )
     return InputError(f"{name}: a row has more fields than the header ({n_header})")
 
 
@@ -376,7 +391,9 @@ def read_sensors(path: PathLike) -> SensorTable:
     dup = _first_duplicate(ids.astype(str))
     if dup is not None:
         a, b = dup
-        raise src.error(b, "id", f"duplicate sensor id {ids[b]!r} (first on {src.unit} {int(src.where[a])})")
+        raise src.error(
+            b, "id", f"duplicate sensor id {str(ids[b])!r} (first on {src.unit} {int(src.where[a])})"
+        )
     cols = [src.floats("x"), src.floats("y")]
     zc = _dimension_column(src)
     if zc is not None:
@@ -433,11 +450,14 @@ def read_tdoa(
     convention = as_choice("sign convention", sign, SIGN_CONVENTIONS)
     src = _open_columns(path, _TDOA_COLUMNS, categorical=("i", "j"))
     if src.has("z") and src.has("tau"):
-        raise InputError(f"{src.name}, line 1: columns 'z' (metres) and 'tau' (seconds) both present; "
-                         "give one")
+        raise InputError(
+            f"{src.name}, line 1: columns 'z' (metres) and 'tau' (seconds) both present; give one"
+        )
     if not (src.has("z") or src.has("tau")):
-        raise InputError(f"{src.name}: missing column 'z' (metres) or 'tau' (seconds) "
-                         "(expected frame,i,j,z|tau[,score][,time])")
+        raise InputError(
+            f"{src.name}: missing column 'z' (metres) or 'tau' (seconds) "
+            "(expected frame,i,j,z|tau[,score][,time])"
+        )
     frame = src.ints("frame")
     i = src.sensor_indices("i", sensors)
     j = src.sensor_indices("j", sensors)
@@ -487,7 +507,9 @@ def read_estimates(path: PathLike) -> EstimateTable:
     known = np.isin(status.astype(str), STATUS_NAMES)
     if not known.all():
         k = int(np.flatnonzero(~known)[0])
-        raise src.error(k, "status", f"unknown status {status[k]!r} (allowed: {', '.join(STATUS_NAMES)})")
+        raise src.error(
+            k, "status", f"unknown status {str(status[k])!r} (allowed: {', '.join(STATUS_NAMES)})"
+        )
     ok = status.astype(str) == STATUS_OK
     cols = [src.floats("x", empty_ok=~ok), src.floats("y", empty_ok=~ok)]
     if src.has("z"):
@@ -506,15 +528,18 @@ def read_estimates(path: PathLike) -> EstimateTable:
         std = np.column_stack([src.floats(c, empty_ok=True) for c in std_cols])
         neg = std < 0
         if neg.any():
-            k, c = (int(x[0]) for x in np.nonzero(neg))
-            raise src.error(k, std_cols[c], f"value {std[k, c]!r} is negative")
+            k, col = (int(x[0]) for x in np.nonzero(neg))
+            raise src.error(k, std_cols[col], f"value {float(std[k, col])} is negative")
     dup = _first_duplicate(frame)
     if dup is not None:
         a, b = dup
-        raise src.error(b, "frame", f"duplicate frame {frame[b]} (first on line {int(src.where[a])}); "
-                                    "an estimates file has one row per frame")
-    return EstimateTable(frame, np.column_stack(cols), status.astype(str), cost, n_inliers=n_inliers,
-                         std=std)
+        raise src.error(
+            b,
+            "frame",
+            f"duplicate frame {frame[b]} (first on line {int(src.where[a])}); "
+            "an estimates file has one row per frame",
+        )
+    return EstimateTable(frame, np.column_stack(cols), status.astype(str), cost, n_inliers=n_inliers, std=std)
 
 
 def read_truth(path: PathLike) -> TruthTable:
@@ -584,8 +609,10 @@ def atomic_write(path: PathLike, write: Callable[[IO[bytes]], None]) -> None:
 def _write_columns(path: PathLike, columns: dict[str, np.ndarray]) -> None:
     name = os.fspath(path)
     if name.lower().endswith(".npz"):
-        arrays = {k: (np.asarray(v, dtype=str) if np.asarray(v).dtype.kind == "O" else np.asarray(v))
-                  for k, v in columns.items()}
+        arrays = {
+            k: (np.asarray(v, dtype=str) if np.asarray(v).dtype.kind == "O" else np.asarray(v))
+            for k, v in columns.items()
+        }
         atomic_write(path, lambda fh: np.savez(fh, **arrays))  # type: ignore[arg-type]
         return
     import pandas as pd
@@ -596,8 +623,7 @@ def _write_columns(path: PathLike, columns: dict[str, np.ndarray]) -> None:
         if name.lower().endswith(suffix):
             compression = {"method": method}
             break
-    atomic_write(path, lambda fh: df.to_csv(fh, index=False, lineterminator="\n",
-                                            compression=compression))
+    atomic_write(path, lambda fh: df.to_csv(fh, index=False, lineterminator="\n", compression=compression))
 
 
 def _xyz(position: np.ndarray, names: Sequence[str] = ("x", "y", "z")) -> dict[str, np.ndarray]:
@@ -688,7 +714,9 @@ def write_estimates(path: PathLike, estimates: LocateResult | EstimateTable) -> 
     if isinstance(estimates, LocateResult):
         estimates = EstimateTable.from_result(estimates)
     if not isinstance(estimates, EstimateTable):
-        raise InputError(f"estimates: expected a LocateResult or EstimateTable, got {type(estimates).__name__}")
+        raise InputError(
+            f"estimates: expected a LocateResult or EstimateTable, got {type(estimates).__name__}"
+        )
     e = estimates
     cols: dict[str, np.ndarray] = {"frame": e.frame, **_xyz(e.position)}
     cols["status"] = e.status.astype(object)

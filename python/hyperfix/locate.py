@@ -358,8 +358,9 @@ def average_tdoa(
         bad = np.flatnonzero((ii >= n) | (jj >= n))
         if bad.size:
             k = int(bad[0])
-            raise InputError(f"measurement {k}: sensor index out of range (i = {ii[k]}, j = {jj[k]}, "
-                             f"{n} sensors)")
+            raise InputError(
+                f"measurement {k}: sensor index out of range (i = {ii[k]}, j = {jj[k]}, {n} sensors)"
+            )
         # Only the sensors that appear matter; do not let the core size its graph by n.
         n = int(max(ii.max(), jj.max())) + 1
     out = _core.average_tdoa(n, ii, jj, zz, weights=w)
@@ -399,8 +400,10 @@ def minimal_reference(sensors: npt.ArrayLike, d: npt.ArrayLike) -> npt.NDArray[n
     pos = as_float_array("sensors", sensors, 2)
     dd = as_float_array("d", d, 1)
     if pos.shape[1] not in (2, 3) or pos.shape[0] != pos.shape[1] + 1 or dd.shape[0] != pos.shape[1]:
-        raise InputError(f"minimal_reference: expected sensors (D + 1, D) and d (D,) with D = 2 or 3, "
-                         f"got {pos.shape} and {dd.shape}")
+        raise InputError(
+            f"minimal_reference: expected sensors (D + 1, D) and d (D,) with D = 2 or 3, "
+            f"got {pos.shape} and {dd.shape}"
+        )
     return _core.minimal_reference(pos, dd)
 
 

@@ -58,8 +58,15 @@ def plot_paths(
         ok = np.isfinite(e).all(axis=1)
         top.plot(e[ok, 0], e[ok, 1], ".", ms=3, color=color, alpha=0.7, label=name)
         err = np.linalg.norm(e[ok] - t[ok], axis=1)
-        errs.plot(frames[ok], 100.0 * np.maximum(err, 1e-6), ".", ms=3, color=color, alpha=0.7,
-                  label=f"{name} (median {100 * np.median(err):.2f} cm)" if err.size else name)
+        errs.plot(
+            frames[ok],
+            100.0 * np.maximum(err, 1e-6),
+            ".",
+            ms=3,
+            color=color,
+            alpha=0.7,
+            label=f"{name} (median {100 * np.median(err):.2f} cm)" if err.size else name,
+        )
     top.set_aspect("equal")
     top.set_xlabel("x (m)")
     top.set_ylabel("y (m)")

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -102,8 +102,11 @@ def as_index_array(name: str, value: Any, *, minimum: int = 0) -> IntArray:
         raise InputError(f"{name}: expected integers, got dtype {a.dtype}")
     if out.size and int(out.min()) < minimum:
         k = int(np.argmin(out))
-        raise InputError(f"{name}[{k}] = {out[k]} is negative" if minimum == 0 else
-                         f"{name}[{k}] = {out[k]} is below {minimum}")
+        raise InputError(
+            f"{name}[{k}] = {out[k]} is negative"
+            if minimum == 0
+            else f"{name}[{k}] = {out[k]} is below {minimum}"
+        )
     return out
 
 
@@ -354,7 +357,14 @@ class TdoaTable:
         """
         ii = as_index_array("i", i)
         label = as_int("frame", frame)
-        return cls(np.full(ii.shape[0], label, dtype=np.int64), ii, j, z, score)
+        sc = None if score is None else as_float_array("score", score, 1)
+        return cls(
+            np.full(ii.shape[0], label, dtype=np.int64),
+            ii,
+            as_index_array("j", j),
+            as_float_array("z", z, 1),
+            sc,
+        )
 
     @property
     def offsets(self) -> IntArray:
@@ -478,7 +488,9 @@ class Estimate:
         if not self.ok:
             return f"Estimate(frame {self.frame}: {self.status})"
         p = ", ".join(f"{v:.4g}" for v in self.position)
-        return f"Estimate(frame {self.frame}: ok at ({p}) m, cost {self.cost:.3g}, {self.n_used} measurements)"
+        return (
+            f"Estimate(frame {self.frame}: ok at ({p}) m, cost {self.cost:.3g}, {self.n_used} measurements)"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -528,8 +540,9 @@ class LocateResult:
     loss: str = "l2"
 
     @classmethod
-    def from_core(cls, frames: IntArray, offsets: IntArray, out: dict[str, Any], method: str,
-                  loss: str) -> LocateResult:
+    def from_core(
+        cls, frames: IntArray, offsets: IntArray, out: Mapping[str, Any], method: str, loss: str
+    ) -> LocateResult:
         """Wraps the dict returned by ``_core.locate_batch`` (private)."""
         return cls(
             frames=_frozen(np.asarray(frames, dtype=np.int64)),
@@ -550,7 +563,7 @@ class LocateResult:
     @property
     def ok(self) -> npt.NDArray[np.bool_]:
         """Boolean mask, shape ``(F,)``: frames with a position."""
-        return self.status == STATUS_OK
+        return np.asarray(self.status == STATUS_OK, dtype=np.bool_)
 
     @property
     def dimension(self) -> int:
@@ -594,8 +607,9 @@ class LocateResult:
         dim = f"{self.dimension}-D" if self.position.ndim == 2 else "?-D"
         cost = self.cost[self.ok]
         med = f", median cost {np.median(cost):.3g}" if cost.size else ""
-        return (f"LocateResult(method={self.method!r}, {n} frames in {dim}: "
-                f"{_count_statuses(self.status)}{med})")
+        return (
+            f"LocateResult(method={self.method!r}, {n} frames in {dim}: {_count_statuses(self.status)}{med})"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -644,7 +658,9 @@ class EstimateTable:
         bad = ~np.isin(status, STATUS_NAMES)
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise InputError(f"status[{k}]: unknown status {str(status[k])!r} (allowed: {', '.join(STATUS_NAMES)})")
+            raise InputError(
+                f"status[{k}]: unknown status {str(status[k])!r} (allowed: {', '.join(STATUS_NAMES)})"
+            )
         ok = status == STATUS_OK
         if ok.any() and not np.isfinite(pos[ok]).all():
             k = int(np.flatnonzero(ok & ~np.isfinite(pos).all(axis=1))[0])
@@ -673,13 +689,19 @@ class EstimateTable:
     def from_result(cls, result: LocateResult) -> EstimateTable:
         """The file view of a :class:`LocateResult` (``n_inliers = n_used``, ``std`` from the
         covariance diagonal)."""
-        return cls(result.frames, result.position, result.status, result.cost,
-                   n_inliers=result.n_used, std=result.std)
+        return cls(
+            result.frames,
+            result.position,
+            result.status,
+            result.cost,
+            n_inliers=result.n_used,
+            std=result.std,
+        )
 
     @property
     def ok(self) -> npt.NDArray[np.bool_]:
         """Boolean mask, shape ``(F,)``: frames with a position."""
-        return self.status == STATUS_OK
+        return np.asarray(self.status == STATUS_OK, dtype=np.bool_)
 
     @property
     def dimension(self) -> int:
@@ -758,8 +780,10 @@ class CrbResult:
 
     def __repr__(self) -> str:
         axes = ", ".join(f"{a:.3g}" for a in self.axes)
-        return (f"CrbResult({self.status}, rmse {self.rmse:.3g} m, axes [{axes}] m, "
-                f"{self.noise} noise sigma {self.sigma:.3g} m)")
+        return (
+            f"CrbResult({self.status}, rmse {self.rmse:.3g} m, axes [{axes}] m, "
+            f"{self.noise} noise sigma {self.sigma:.3g} m)"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -799,13 +823,22 @@ class Evaluation:
 
     def as_dict(self) -> dict[str, float | int]:
         """The scalar fields, for JSON output."""
-        return {"frames": self.n_frames, "radius": self.radius, "within_percent": self.within,
-                "median": self.median, "mean": self.mean, "p95": self.p95, "rmse": self.rmse,
-                "failed": self.n_failed}
+        return {
+            "frames": self.n_frames,
+            "radius": self.radius,
+            "within_percent": self.within,
+            "median": self.median,
+            "mean": self.mean,
+            "p95": self.p95,
+            "rmse": self.rmse,
+            "failed": self.n_failed,
+        }
 
     def __repr__(self) -> str:
-        return (f"Evaluation({self.n_frames} frames: {self.within:.1f} % within {self.radius:g} m, "
-                f"median {self.median:.3g} m, p95 {self.p95:.3g} m, {self.n_failed} failed)")
+        return (
+            f"Evaluation({self.n_frames} frames: {self.within:.1f} % within {self.radius:g} m, "
+            f"median {self.median:.3g} m, p95 {self.p95:.3g} m, {self.n_failed} failed)"
+        )
 
 
 def evaluate(
@@ -853,14 +886,19 @@ def evaluate(
         raise InputError("evaluate: expected an EstimateTable (or LocateResult) and a TruthTable")
     r = as_float("radius", radius, positive=True)
     if estimates.dimension != truth.dimension:
-        raise InputError(f"{estimates_name} are {estimates.dimension}-D but {truth_name} is "
-                         f"{truth.dimension}-D: 2-D and 3-D mixed")
+        raise InputError(
+            f"{estimates_name} are {estimates.dimension}-D but {truth_name} is "
+            f"{truth.dimension}-D: 2-D and 3-D mixed"
+        )
     order = np.argsort(estimates.frame, kind="stable")
     sorted_frames = estimates.frame[order]
     pos = np.searchsorted(sorted_frames, truth.frame)
     pos_c = np.minimum(pos, max(len(sorted_frames) - 1, 0))
-    found = (pos < len(sorted_frames)) & (sorted_frames[pos_c] == truth.frame) if len(sorted_frames) else \
-        np.zeros(len(truth), dtype=bool)
+    found = (
+        (pos < len(sorted_frames)) & (sorted_frames[pos_c] == truth.frame)
+        if len(sorted_frames)
+        else np.zeros(len(truth), dtype=bool)
+    )
     if not found.all():
         missing = truth.frame[~found]
         shown = ", ".join(str(int(x)) for x in missing[:10]) + (", ..." if missing.size > 10 else "")
@@ -871,7 +909,10 @@ def evaluate(
     err = np.where(ok, np.linalg.norm(est - truth.position, axis=1), np.nan)
     good = err[ok]
     n = len(truth)
-    stat = (lambda f: float(f(good))) if good.size else (lambda f: float("nan"))
+
+    def stat(f: Callable[[FloatArray], Any]) -> float:
+        return float(f(good)) if good.size else float("nan")
+
     return Evaluation(
         frames=_frozen(truth.frame),
         errors=_frozen(err),

@@ -22,8 +22,16 @@ import numpy.typing as npt
 from hyperfix._core import SPEED_OF_SOUND_DEFAULT, InputError
 from hyperfix.results import SensorTable, TdoaTable, TruthTable, as_choice, as_float, as_int
 
-__all__ = ["LAYOUTS", "ROOM_SIZE", "Scene", "random_layout", "room12", "simulate", "source_path",
-           "write_scene"]
+__all__ = [
+    "LAYOUTS",
+    "ROOM_SIZE",
+    "Scene",
+    "random_layout",
+    "room12",
+    "simulate",
+    "source_path",
+    "write_scene",
+]
 
 #: The room of paper 000: 4.0 x 4.6 x 1.5 m.
 ROOM_SIZE: tuple[float, float, float] = (4.0, 4.6, 1.5)
@@ -69,7 +77,8 @@ def room12() -> npt.NDArray[np.float64]:
 
 def random_layout(n: int, dim: int, rng: np.random.Generator) -> npt.NDArray[np.float64]:
     """``n`` sensors uniform in the room box (its floor plan when ``dim == 2``), shape (n, dim), m."""
-    return rng.uniform(0.0, 1.0, (n, dim)) * np.asarray(ROOM_SIZE[:dim])
+    out: npt.NDArray[np.float64] = rng.uniform(0.0, 1.0, (n, dim)) * np.asarray(ROOM_SIZE[:dim])
+    return out
 
 
 def source_path(n_frames: int, dim: int) -> npt.NDArray[np.float64]:
@@ -89,7 +98,8 @@ def source_path(n_frames: int, dim: int) -> npt.NDArray[np.float64]:
     size = np.asarray(ROOM_SIZE[:dim])
     centre, amp = 0.5 * size, 0.5 * PATH_EXTENT * size
     waves = [np.sin(u + 0.3), np.sin(2.0 * u), np.sin(3.0 * u + 1.0)][:dim]
-    return centre + amp * np.column_stack(waves)
+    path: npt.NDArray[np.float64] = centre + amp * np.column_stack(waves)
+    return path
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,9 +132,11 @@ class Scene:
     noise: str
 
     def __repr__(self) -> str:
-        return (f"Scene({len(self.sensors)} sensors in {self.sensors.dimension}-D, "
-                f"{len(self.truth)} frames, {len(self.tdoa)} measurements, sigma {self.sigma:g} m "
-                f"({self.noise}), seed {self.seed})")
+        return (
+            f"Scene({len(self.sensors)} sensors in {self.sensors.dimension}-D, "
+            f"{len(self.truth)} frames, {len(self.tdoa)} measurements, sigma {self.sigma:g} m "
+            f"({self.noise}), seed {self.seed})"
+        )
 
 
 def simulate(
