@@ -285,6 +285,16 @@ def test_eval_of_golden_estimates(cli) -> None:  # type: ignore[no-untyped-def]
     nums = eval_numbers(r.out)
     # frame 0 exact, frame 2 off by 0.05 m in z, frames 1 and 5 failed
     assert nums == {"frames": 4, "within": 50.0, "median": 0.025, "mean": 0.025, "p95": 0.0475, "failed": 2}
+    assert "without truth" not in r.out
+
+
+def test_eval_ignores_and_counts_frames_without_truth(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    (tmp_path / "T.csv").write_text("frame,x,y,z\n0,1.0,2.0,0.5\n2,1.5,2.5,0.75\n")
+    r = cli("eval", "--estimates", DATA / "estimates_3d.csv", "--truth", tmp_path / "T.csv")
+    assert r.code == 0, r.err
+    nums = eval_numbers(r.out)
+    assert nums["frames"] == 2 and nums["within"] == 100.0 and nums["median"] == 0.0 and nums["failed"] == 0
+    assert "frames without truth (ignored): 2" in r.out
 
 
 def test_simulate_explicit_outputs_and_2d(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

@@ -155,6 +155,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     print(f"95th percentile error: {_fmt(ev.p95)}")
     print(f"rmse: {_fmt(ev.rmse)}")
     print(f"frames failed: {ev.n_failed} ({pct_failed:.2f} %)")
+    extra = int(np.setdiff1d(est.frame, truth.frame).size)
+    if extra:
+        print(f"frames without truth (ignored): {extra}")
     return 0
 
 

@@ -380,10 +380,10 @@ def read_sensors(path: PathLike) -> SensorTable:
 
     Examples
     --------
-    >>> import tempfile, os
-    >>> d = tempfile.mkdtemp()
-    >>> _ = open(os.path.join(d, "S.csv"), "w").write("id,x,y\\nA,0,0\\nB,1.5,0\\n")
-    >>> read_sensors(os.path.join(d, "S.csv")).positions.tolist()
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = Path(d, "S.csv").write_text("id,x,y\\nA,0,0\\nB,1.5,0\\n")
+    ...     read_sensors(Path(d, "S.csv")).positions.tolist()
     [[0.0, 0.0], [1.5, 0.0]]
     """
     src = _open_columns(path, _SENSOR_COLUMNS, text=("id",))
@@ -436,11 +436,11 @@ def read_tdoa(
 
     Examples
     --------
-    >>> import tempfile, os
-    >>> d = tempfile.mkdtemp()
+    >>> import tempfile
     >>> s = SensorTable(("A", "B", "C"), [[0, 0], [1, 0], [0, 1]])
-    >>> _ = open(os.path.join(d, "M.csv"), "w").write("frame,i,j,tau\\n5,A,B,0.001\\n2,C,A,-0.002\\n")
-    >>> t = read_tdoa(os.path.join(d, "M.csv"), s)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = Path(d, "M.csv").write_text("frame,i,j,tau\\n5,A,B,0.001\\n2,C,A,-0.002\\n")
+    ...     t = read_tdoa(Path(d, "M.csv"), s)
     >>> t.frame.tolist(), t.i.tolist(), np.round(t.z, 9).tolist()
     ([2, 5], [2, 0], [-0.686, 0.343])
     """
