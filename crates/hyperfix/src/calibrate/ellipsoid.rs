@@ -92,7 +92,9 @@ impl Default for EllipseOptions {
             method: EllipseMethod::Algebraic,
             min_sin_alpha: MIN_SIN_ALPHA,
             lm: LmOptions {
-                max_iterations: 200,
+                max_iterations: 500,
+                cost_tolerance: 1e-10,
+                step_tolerance: 1e-9,
                 ..LmOptions::default()
             },
         }
@@ -280,6 +282,25 @@ fn eccentric_rms(fit: &TriangleFit, points: &[[f64; 2]]) -> f64 {
         s += r.norm_squared();
     }
     (s / points.len() as f64).sqrt()
+}
+
+fn design(pts: &[[f64; 2]]) -> DMatrix<f64> {
+    DMatrix::from_fn(pts.len(), 3, |r, c| {
+        let (x, y) = (pts[r][0], pts[r][1]);
+        match c {
+            0 => x * x,
+            1 => y * y,
+            _ => x * y,
+        }
+    })
+}
+
+fn design_ok(pts: &[[f64; 2]]) -> std::result::Result<(), &'static str> {
+    if condition(&design(pts)) < MAX_CONDITION {
+        Ok(())
+    } else {
+        Err("the event directions are too clustered (or the receivers collinear) to fix an ellipse")
+    }
 }
 
 fn algebraic(pts: &[[f64; 2]]) -> std::result::Result<[f64; 3], &'static str> {
@@ -497,7 +518,7 @@ pub fn fit_ellipse(points: &[[f64; 2]], opts: &EllipseOptions) -> Result<Triangl
         .map(|p| [p[0] / scale, p[1] / scale])
         .collect();
     let first = match method {
-        EllipseMethod::Direct => direct(&pts),
+        EllipseMethod::Direct => design_ok(&pts).and_then(|_| direct(&pts)),
         _ => algebraic(&pts),
     };
     let fit = match first {
@@ -828,7 +849,6 @@ mod tests {
                 }
             }
         }
-        eprintln!("counts {count:?} bias {bias:?}");
         let alg = bias[0] / count[0] as f64;
         let geo = bias[1] / count[1] as f64;
         assert!(alg > 0.25, "algebraic bias {alg}");

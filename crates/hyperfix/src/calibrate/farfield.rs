@@ -83,6 +83,10 @@ pub struct FarFieldReport<const D: usize> {
     pub note: Option<&'static str>,
 }
 
+/// Centred arrivals beyond this many robust spreads start out as outliers (the spread of the
+/// centred values is the array's extent, so only gross errors lie beyond).
+const INIT_OUTLIER_SPREADS: f64 = 4.0;
+
 fn robust_sigma(e: &[f64], floor: f64) -> f64 {
     let mut a: Vec<f64> = e
         .iter()
@@ -192,16 +196,50 @@ pub fn farfield_calibrate<const D: usize>(
     }
     // 1. SVD of the centred, mean-filled matrix (receivers x events).
     let me = events.len();
-    let mut yc = DMatrix::zeros(n, me);
-    for (col, &j) in events.iter().enumerate() {
-        let vals: Vec<f64> = (0..n)
+    // Centre each event on its median; entries far outside the robust spread of all centred
+    // values (gross outliers) start out missing so they cannot hide the rank-D structure.
+    let mut med = vec![0.0; m];
+    for &j in &events {
+        let mut vals: Vec<f64> = (0..n)
             .map(|i| y[j * n + i])
             .filter(|v| v.is_finite())
             .collect();
-        let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+        let k = vals.len() / 2;
+        vals.select_nth_unstable_by(k, f64::total_cmp);
+        med[j] = vals[k];
+    }
+    let centred: Vec<f64> = events
+        .iter()
+        .flat_map(|&j| (0..n).map(move |i| (j, i)))
+        .map(|(j, i)| y[j * n + i] - med[j])
+        .collect();
+    let spread = robust_sigma(&centred, 0.0);
+    let gross = INIT_OUTLIER_SPREADS * spread;
+    let mut init_ok: Vec<bool> = y.iter().map(|v| v.is_finite()).collect();
+    for &j in &events {
         for i in 0..n {
-            let v = y[j * n + i];
-            yc[(i, col)] = if v.is_finite() { v - mean } else { 0.0 };
+            if init_ok[j * n + i] && (y[j * n + i] - med[j]).abs() > gross {
+                init_ok[j * n + i] = false;
+            }
+        }
+    }
+    let mut yc = DMatrix::zeros(n, me);
+    for (col, &j) in events.iter().enumerate() {
+        let vals: Vec<f64> = (0..n)
+            .filter(|&i| init_ok[j * n + i])
+            .map(|i| y[j * n + i])
+            .collect();
+        let mean = if vals.is_empty() {
+            med[j]
+        } else {
+            vals.iter().sum::<f64>() / vals.len() as f64
+        };
+        for i in 0..n {
+            yc[(i, col)] = if init_ok[j * n + i] {
+                y[j * n + i] - mean
+            } else {
+                0.0
+            };
         }
     }
     let svd = yc.svd(true, true);
@@ -236,13 +274,17 @@ pub fn farfield_calibrate<const D: usize>(
     }
     let scale = (s_top / (n as f64).sqrt()).max(f64::MIN_POSITIVE);
     let floor = 1e-12 * scale;
-    let mut weight: Vec<bool> = y.iter().map(|v| v.is_finite()).collect();
+    let mut weight = init_ok.clone();
     for &j in &events {
         let vals: Vec<f64> = (0..n)
+            .filter(|&i| init_ok[j * n + i])
             .map(|i| y[j * n + i])
-            .filter(|v| v.is_finite())
             .collect();
-        o[j] = vals.iter().sum::<f64>() / vals.len() as f64;
+        o[j] = if vals.is_empty() {
+            med[j]
+        } else {
+            vals.iter().sum::<f64>() / vals.len() as f64
+        };
     }
     let present: Vec<bool> = y.iter().map(|v| v.is_finite()).collect();
 
@@ -539,7 +581,12 @@ mod tests {
         }
         let arr = Arrivals::new(80, 12, t).unwrap();
         let rep = farfield_calibrate::<3>(&arr, &FarFieldOptions::default()).unwrap();
-        assert!(rep.status.is_ok());
+        assert!(
+            rep.status.is_ok(),
+            "{:?} {:?}",
+            rep.note,
+            rep.singular_values
+        );
         for idx in [5usize, 100, 333, 700] {
             assert!(!rep.inliers[idx], "outlier {idx} kept");
         }
