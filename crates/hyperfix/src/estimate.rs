@@ -85,6 +85,8 @@ pub struct Estimate<const D: usize> {
     pub candidates: Vec<Point<D>>,
     /// Why an `Ok` estimate took a fallback path, when it did (e.g. SR-LS hard case).
     pub note: Option<&'static str>,
+    /// Robust methods: the input rows judged inliers (at most one per pair), ascending.
+    pub inliers: Vec<usize>,
 }
 
 impl<const D: usize> Estimate<D> {
@@ -100,6 +102,7 @@ impl<const D: usize> Estimate<D> {
             n_used: 0,
             candidates: Vec::new(),
             note: None,
+            inliers: Vec::new(),
         }
     }
 }

@@ -48,6 +48,7 @@ pub mod minimal;
 pub mod model;
 pub mod polynomial;
 pub mod refine;
+pub mod robust;
 pub mod synth;
 
 pub use crb::{crb_all, crb_arrivals, crb_pairs, crb_reference, Crb};

@@ -106,3 +106,142 @@ mod tests {
         assert_ne!(a, c);
     }
 }
+
+/// A room scene for putative-TDOA pools shaped like paper 000's datasets (a)-(d).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoolScene {
+    /// Room size (m): a shoebox `[0, x] x [0, y] x [0, z]` whose walls make the echoes.
+    pub room: [f64; 3],
+    /// Sample rate (Hz) and speed of sound (m/s): the noise is given in samples.
+    pub fs: f64,
+    /// Speed of sound, m/s.
+    pub c: f64,
+    /// Inlier noise std, samples.
+    pub sigma_samples: f64,
+    /// Candidates per pair (GCC peaks kept).
+    pub hypotheses: usize,
+    /// Probability that a (non-missing) pair has its true TDOA among the candidates.
+    pub p_true: f64,
+    /// Fraction of pairs with no candidates at all.
+    pub missing: f64,
+    /// Fraction of the outlier candidates that are first-order wall echoes (the rest uniform).
+    pub echo_share: f64,
+}
+
+impl PoolScene {
+    /// Paper 000 dataset (a): one hypothesis, sigma = 2 samples, no missing, no outliers.
+    pub fn paper_a() -> Self {
+        PoolScene {
+            room: [4.0, 4.6, 1.5],
+            fs: 96_000.0,
+            c: 343.0,
+            sigma_samples: 2.0,
+            hypotheses: 1,
+            p_true: 1.0,
+            missing: 0.0,
+            echo_share: 0.5,
+        }
+    }
+
+    /// Dataset (b): as (a) with 20 % missing and 20 % outliers.
+    pub fn paper_b() -> Self {
+        PoolScene {
+            p_true: 0.8,
+            missing: 0.2,
+            ..Self::paper_a()
+        }
+    }
+
+    /// Dataset (c): four hypotheses, sigma ~ 5 samples, ~86 % outliers (the true TDOA is among
+    /// the four candidates of 56 % of the pairs: 0.56 / 4 = 14 % inliers).
+    pub fn paper_c() -> Self {
+        PoolScene {
+            sigma_samples: 5.0,
+            hypotheses: 4,
+            p_true: 0.56,
+            ..Self::paper_a()
+        }
+    }
+
+    /// Inlier noise std in metres.
+    pub fn sigma_m(&self) -> f64 {
+        self.sigma_samples * self.c / self.fs
+    }
+}
+
+/// The six first-order image sources of `s` in the shoebox `[0, room]`.
+pub fn image_sources(s: &Point<3>, room: &[f64; 3]) -> [Point<3>; 6] {
+    let mut out = [*s; 6];
+    for axis in 0..3 {
+        out[2 * axis][axis] = -s[axis];
+        out[2 * axis + 1][axis] = 2.0 * room[axis] - s[axis];
+    }
+    out
+}
+
+/// One frame's pool: for every pair (i < j) up to `hypotheses` candidates with GCC-like scores
+/// in (0, 1]. The true TDOA (with noise) scores highest on average; echoes are TDOAs of a wall's
+/// image source (`D_i(s') - D_j(s')`, consistent across pairs, so they form a competing
+/// consensus) or of a direct/reflected mix; the rest are uniform on `[-|r_i - r_j|, |r_i - r_j|]`.
+/// Returns `(tdoas, scores, is_true)`.
+pub fn pool_frame(
+    rng: &mut Rng,
+    scene: &PoolScene,
+    sensors: &[Point<3>],
+    s: &Point<3>,
+) -> (Vec<Tdoa>, Vec<f64>, Vec<bool>) {
+    let images = image_sources(s, &scene.room);
+    let sigma = scene.sigma_m();
+    let n = sensors.len();
+    let mut t = Vec::new();
+    let mut sc = Vec::new();
+    let mut truth = Vec::new();
+    for i in 0..n {
+        for j in (i + 1)..n {
+            if rng.random_range(0.0..1.0) < scene.missing {
+                continue;
+            }
+            let base = (sensors[i] - sensors[j]).norm();
+            let has_true = rng.random_range(0.0..1.0) < scene.p_true;
+            for k in 0..scene.hypotheses {
+                let (z, score, is_true) = if k == 0 && has_true {
+                    let z = Tdoa::predict(sensors, i, j, s) + sigma * normal(rng);
+                    (z, rng.random_range(0.45..1.0), true)
+                } else if rng.random_range(0.0..1.0) < scene.echo_share {
+                    let w = rng.random_range(0..6);
+                    let img = &images[w];
+                    let z = match rng.random_range(0..3) {
+                        0 => (sensors[i] - img).norm() - (sensors[j] - img).norm(),
+                        1 => (sensors[i] - img).norm() - (sensors[j] - s).norm(),
+                        _ => (sensors[i] - s).norm() - (sensors[j] - img).norm(),
+                    } + sigma * normal(rng);
+                    (z.clamp(-base, base), rng.random_range(0.25..0.85), false)
+                } else {
+                    (
+                        rng.random_range(-base..=base),
+                        rng.random_range(0.05..0.7),
+                        false,
+                    )
+                };
+                t.push(Tdoa::new(i, j, z));
+                sc.push(score);
+                truth.push(is_true);
+            }
+        }
+    }
+    (t, sc, truth)
+}
+
+/// A smooth source path inside the paper-000 room (a Lissajous curve), `n` frames `dt` apart.
+pub fn room_path(n: usize, dt: f64) -> Vec<Point<3>> {
+    (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            Point::<3>::new(
+                2.0 + 1.3 * (0.21 * t).sin(),
+                2.3 + 1.6 * (0.13 * t + 0.7).sin(),
+                0.75 + 0.45 * (0.31 * t + 1.9).sin(),
+            )
+        })
+        .collect()
+}

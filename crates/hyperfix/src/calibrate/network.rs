@@ -9,7 +9,8 @@
 //!
 //! The paper filtered "implausible sound signals with a time difference of more than 20 ms" by
 //! hand. Here the filter is automatic: after a first pass the estimated geometry bounds every
-//! pair's TDOA by `|c Δt_ij| <= d_ij + margin`; in each event the arrival in most violations is
+//! pair's TDOA by `|c Δt_ij| <= 1.2 d_ij + margin` (the slack covers the far-field bias of the
+//! estimated `d_ij`); in each event the arrival in most violations is
 //! dropped until none is left, and the network is fitted again.
 
 use super::ellipsoid::{fit_ellipse, EllipseOptions, TriangleFit};
@@ -117,6 +118,11 @@ pub struct NetworkOptions {
 /// Default margin of the implausible-TDOA filter (m): well above 0.2 ms timing noise
 /// (`sqrt(2) * 0.069 m` per pair) plus the far-field distance bias.
 pub const IMPLAUSIBLE_MARGIN_DEFAULT: f64 = 1.0;
+
+/// Relative slack of the implausible-TDOA bound: far-field distances of a network with nearby
+/// sources are biased low by up to about 15 % (the paper's Fig. 3 regime), and a true arrival must
+/// never be dropped because of that bias.
+pub const IMPLAUSIBLE_RELATIVE: f64 = 0.2;
 
 impl Default for NetworkOptions {
     fn default() -> Self {
@@ -317,7 +323,7 @@ fn one_pass(arr: &Arrivals, opts: &NetworkOptions) -> Result<Pass> {
     Ok(pass)
 }
 
-/// Arrivals violating `|c Δt_ij| <= d_ij + margin` for the geometry `pos`; per event, drops the
+/// Arrivals violating `|c Δt_ij| <= (1 + IMPLAUSIBLE_RELATIVE) d_ij + margin` for the geometry `pos`; per event, drops the
 /// arrival in most violations until none is left.
 fn implausible(arr: &Arrivals, pos: &[Point<2>], c: f64, margin: f64) -> Vec<(usize, usize)> {
     let n = arr.n_receivers();
@@ -335,7 +341,8 @@ fn implausible(arr: &Arrivals, pos: &[Point<2>], c: f64, margin: f64) -> Vec<(us
                     let (Some(ti), Some(tj)) = (arr.get(e, i), arr.get(e, j)) else {
                         continue;
                     };
-                    let x = (c * (ti - tj)).abs() - (pos[i] - pos[j]).norm() - margin;
+                    let bound = (1.0 + IMPLAUSIBLE_RELATIVE) * (pos[i] - pos[j]).norm() + margin;
+                    let x = (c * (ti - tj)).abs() - bound;
                     if x > 0.0 {
                         viol[i] += 1;
                         viol[j] += 1;

@@ -182,9 +182,82 @@ pub(crate) fn average_unchecked(
     })
 }
 
+/// Iterations of the Velasco alternation.
+const VELASCO_MAX_ITER: usize = 20;
+
+/// Robust TDOA-matrix denoising of Velasco et al. (2016; paper 000 ref. [13], algorithms.md
+/// §2.7): alternate the least-squares projection of `z - S` with `S` = the residuals of the
+/// `k_outliers` pairs that fit worst (the sparse outlier part of the skew TDOA matrix), until the
+/// vector stops changing. One hypothesis per pair; `k_outliers` must be given, as in the paper.
+pub fn velasco(n_sensors: usize, pairs: &[Tdoa], k_outliers: usize) -> Option<AveragedTdoa> {
+    let mut avg = average_unchecked(n_sensors, pairs, None)?;
+    let mut local = vec![usize::MAX; n_sensors];
+    for (a, &s) in avg.sensors.iter().enumerate() {
+        local[s] = a;
+    }
+    let k = k_outliers.min(pairs.len().saturating_sub(1));
+    if k == 0 {
+        return Some(avg);
+    }
+    let mut adjusted = pairs.to_vec();
+    for _ in 0..VELASCO_MAX_ITER {
+        // residuals of every in-component pair against the current vector
+        let mut res: Vec<(f64, usize)> = pairs
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| local[t.i] != usize::MAX)
+            .map(|(p, t)| ((t.z - (avg.v[local[t.i]] - avg.v[local[t.j]])).abs(), p))
+            .collect();
+        res.sort_by(|a, b| b.0.total_cmp(&a.0));
+        adjusted.copy_from_slice(pairs);
+        for &(_, p) in res.iter().take(k) {
+            let t = &pairs[p];
+            // z - S with S = the residual: the pair is made consistent with the current vector
+            adjusted[p].z = avg.v[local[t.i]] - avg.v[local[t.j]];
+        }
+        let next = average_unchecked(n_sensors, &adjusted, None)?;
+        let change: f64 = next
+            .v
+            .iter()
+            .zip(&avg.v)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let norm: f64 = avg.v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        avg = next;
+        if change <= 1e-10 * norm.max(1e-300) {
+            break;
+        }
+    }
+    Some(avg)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn velasco_removes_gross_outliers() {
+        let v_true: Vec<f64> = (0..8).map(|k| (k as f64 * 0.77).sin()).collect();
+        let mut pairs = Vec::new();
+        for i in 0..8 {
+            for j in (i + 1)..8 {
+                pairs.push(Tdoa::new(i, j, v_true[i] - v_true[j]));
+            }
+        }
+        pairs[3].z += 2.0;
+        pairs[17].z -= 1.5;
+        pairs[25].z += 0.9;
+        let plain = average_tdoa(8, &pairs, None).unwrap().unwrap();
+        let robust = velasco(8, &pairs, 3).unwrap();
+        let err = |a: &AveragedTdoa| {
+            (0..8)
+                .map(|k| (a.z(k, 0) - (v_true[k] - v_true[0])).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(err(&plain) > 0.1);
+        assert!(err(&robust) < 1e-9, "{}", err(&robust));
+    }
 
     #[test]
     fn complete_graph_is_row_mean() {

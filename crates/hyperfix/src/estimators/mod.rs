@@ -9,6 +9,7 @@ pub mod averaging;
 pub(crate) mod chan_ho;
 pub(crate) mod frame;
 pub(crate) mod plane;
+pub(crate) mod pool_methods;
 pub(crate) mod spherical;
 pub(crate) mod srls;
 
@@ -19,12 +20,13 @@ use crate::model::{validate_tdoas, Frames, NoiseModel, Point, Sensors, Tdoa};
 use crate::refine::problems::pairs::{unit_and_range, PairProblem};
 use crate::refine::problems::reference_cov::ReferenceCovProblem;
 use crate::refine::{lm, LmOptions, Loss};
+use crate::robust::RansacOptions;
 use frame::{reference_vector, select_hypotheses, Context, RefVector, Selected};
 use nalgebra::SMatrix;
 use rayon::prelude::*;
 use std::str::FromStr;
 
-pub use averaging::{average_tdoa, AveragedTdoa};
+pub use averaging::{average_tdoa, velasco, AveragedTdoa};
 
 /// A localisation method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -41,6 +43,21 @@ pub enum Method {
     Minimal,
     /// Maximum likelihood / hyperbolic LS by Levenberg-Marquardt.
     Ml,
+    /// RANSAC over the whole pool with the 3-pair minimal solver, then truncated-L2 refinement
+    /// (paper 000's proposed method, (vii)).
+    Ransac,
+    /// Baseline (i): the strongest hypothesis per pair, the reference sensor's column, Chan-Ho.
+    ChanHoBest,
+    /// Baseline (ii): the strongest hypothesis per pair, Velasco denoising, Chan-Ho.
+    Velasco,
+    /// Baseline (iii): L2 over the whole pool from a random start.
+    L2Random,
+    /// Baseline (iv): L1 over the whole pool from a random start.
+    L1Random,
+    /// Baseline (v): truncated L1 over the whole pool from a random start.
+    Tl1Random,
+    /// Baseline (vi): truncated L1 from ten random starts, the lowest cost kept.
+    Tl1Multistart,
 }
 
 impl Method {
@@ -65,13 +82,38 @@ impl Method {
             Method::Plane => "plane",
             Method::Minimal => "minimal",
             Method::Ml => "ml",
+            Method::Ransac => "ransac",
+            Method::ChanHoBest => "chan-ho-best",
+            Method::Velasco => "velasco",
+            Method::L2Random => "l2-random",
+            Method::L1Random => "l1-random",
+            Method::Tl1Random => "tl1-random",
+            Method::Tl1Multistart => "tl1-multistart",
         }
+    }
+
+    /// True for the methods that use every hypothesis of the pool (not one per pair).
+    pub fn uses_pool(self) -> bool {
+        matches!(
+            self,
+            Method::Ransac
+                | Method::L2Random
+                | Method::L1Random
+                | Method::Tl1Random
+                | Method::Tl1Multistart
+        )
     }
 
     /// Fewest sensors (in the connected pair graph) the method needs in `d` dimensions.
     pub fn min_sensors(self, d: usize) -> usize {
         match self {
-            Method::Minimal | Method::Ml => d + 1,
+            Method::Minimal
+            | Method::Ml
+            | Method::Ransac
+            | Method::L2Random
+            | Method::L1Random
+            | Method::Tl1Random
+            | Method::Tl1Multistart => d + 1,
             _ => d + 2,
         }
     }
@@ -125,7 +167,22 @@ pub struct LocateOptions {
     pub formulation: MlFormulation,
     /// LM settings of ML.
     pub lm: LmOptions,
+    /// RANSAC settings (threshold in metres; `seed` is combined with the frame index, so every
+    /// frame has its own reproducible stream whatever the thread count).
+    pub ransac: RansacOptions,
+    /// Fewest inlier pairs for a RANSAC estimate; `None`: `max(D + 2, 15 %` of the pairs`)`.
+    pub min_inliers: Option<usize>,
+    /// Outlier count `k` assumed by the Velasco baseline.
+    pub velasco_outliers: usize,
+    /// Truncation (m) of the truncated-L1 baselines (the seed code's 0.2 m).
+    pub truncation: f64,
 }
+
+/// Std (m) of the random starts of the random-start baselines, around the sensor centroid
+/// (the seed code's `N(0, 5² I)`).
+pub const RANDOM_START_STD: f64 = 5.0;
+/// Random starts of the multistart baseline.
+pub const MULTISTART_STARTS: usize = 10;
 
 impl Default for LocateOptions {
     fn default() -> Self {
@@ -137,6 +194,10 @@ impl Default for LocateOptions {
             loss: Loss::L2,
             formulation: MlFormulation::Pairs,
             lm: LmOptions::default(),
+            ransac: RansacOptions::default(),
+            min_inliers: None,
+            velasco_outliers: 5,
+            truncation: 0.2,
         }
     }
 }
@@ -163,6 +224,31 @@ impl LocateOptions {
         }
         if self.lm.max_iterations == 0 {
             return Err(Error::invalid("max_iterations", 0, "must be >= 1"));
+        }
+        let r = &self.ransac;
+        if !(r.threshold.is_finite() && r.threshold > 0.0) {
+            return Err(Error::invalid(
+                "threshold",
+                r.threshold,
+                "must be finite and > 0 metres",
+            ));
+        }
+        if !(r.confidence > 0.0 && r.confidence < 1.0) {
+            return Err(Error::invalid(
+                "confidence",
+                r.confidence,
+                "must be in (0, 1)",
+            ));
+        }
+        if r.max_iterations == 0 {
+            return Err(Error::invalid("max_iterations (RANSAC)", 0, "must be >= 1"));
+        }
+        if !(self.truncation.is_finite() && self.truncation > 0.0) {
+            return Err(Error::invalid(
+                "truncation",
+                self.truncation,
+                "must be finite and > 0 metres",
+            ));
         }
         Ok(())
     }
@@ -213,7 +299,7 @@ pub fn locate<const D: usize>(
         crate::error::check_finite("start", p.as_slice())?;
     }
     let ctx = Context::new(sensors);
-    Ok(locate_in(&ctx, tdoas, scores, opts, start))
+    Ok(locate_in(&ctx, tdoas, scores, opts, start, 0))
 }
 
 /// Locates every frame, in parallel over frames on the current rayon pool.
@@ -258,6 +344,7 @@ pub fn locate_batch<const D: usize>(
                 frames.scores(k),
                 opts,
                 starts.map(|s| s[k]),
+                k as u64,
             )
         })
         .collect())
@@ -275,14 +362,19 @@ fn component_size(n: usize, pairs: &[Tdoa]) -> usize {
     best
 }
 
-/// The method on a validated frame. Never fails: bad luck is a status.
+/// The method on a validated frame (`frame` seeds the randomised methods). Never fails: bad luck
+/// is a status.
 fn locate_in<const D: usize>(
     ctx: &Context<D>,
     tdoas: &[Tdoa],
     scores: Option<&[f64]>,
     opts: &LocateOptions,
     start: Option<Point<D>>,
+    frame: u64,
 ) -> Estimate<D> {
+    if opts.method.uses_pool() {
+        return pool_methods::locate_pool(ctx, tdoas, scores, opts, frame);
+    }
     let sel = select_hypotheses(tdoas, scores, ctx.scale);
     if component_size(ctx.sensors.len(), &sel.pairs) < opts.method.min_sensors(D) {
         return Estimate::failed(Status::Underdetermined);
@@ -308,6 +400,9 @@ fn locate_in<const D: usize>(
         Method::Plane => solve_plane(ctx, &sel),
         Method::Minimal => rv().and_then(|rv| solve_minimal(ctx, &sel, &rv)),
         Method::Ml => solve_ml(ctx, &sel, opts, start),
+        Method::ChanHoBest => pool_methods::chan_ho_best(ctx, &sel, opts).map(Solved::plain),
+        Method::Velasco => pool_methods::velasco_chan_ho(ctx, &sel, opts).map(Solved::plain),
+        _ => Err(Status::Degenerate),
     };
     match outcome {
         Ok(solved) => finish(ctx, tdoas, &sel, solved, opts),
@@ -316,7 +411,7 @@ fn locate_in<const D: usize>(
 }
 
 /// An estimator's raw output in normalised coordinates.
-struct Solved<const D: usize> {
+pub(crate) struct Solved<const D: usize> {
     position: Point<D>,
     iterations: usize,
     note: Option<&'static str>,
@@ -326,7 +421,7 @@ struct Solved<const D: usize> {
 }
 
 impl<const D: usize> Solved<D> {
-    fn plain(position: Point<D>) -> Self {
+    pub(crate) fn plain(position: Point<D>) -> Self {
         Solved {
             position,
             iterations: 0,
@@ -496,7 +591,7 @@ fn solve_ml<const D: usize>(
 }
 
 /// Residuals, cost and covariance in metres.
-fn finish<const D: usize>(
+pub(crate) fn finish<const D: usize>(
     ctx: &Context<D>,
     tdoas: &[Tdoa],
     sel: &Selected,
@@ -526,6 +621,7 @@ fn finish<const D: usize>(
         n_used: sel.rows.len(),
         candidates: solved.candidates,
         note: solved.note,
+        inliers: Vec::new(),
     }
 }
 

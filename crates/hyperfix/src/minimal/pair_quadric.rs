@@ -159,7 +159,7 @@ impl<const D: usize> NormalizedSample<D> {
 fn has_cycle<const D: usize>(sample: &[PairObs<D>]) -> bool {
     let mut nodes: [Point<D>; 6] = [Point::<D>::zeros(); 6];
     let mut n = 0;
-    let mut id = |p: &Point<D>, nodes: &mut [Point<D>; 6], n: &mut usize| -> usize {
+    let id = |p: &Point<D>, nodes: &mut [Point<D>; 6], n: &mut usize| -> usize {
         if let Some(k) = nodes[..*n].iter().position(|q| q == p) {
             return k;
         }

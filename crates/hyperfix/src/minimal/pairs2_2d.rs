@@ -3,18 +3,15 @@
 //! turns its conic into the bisector line (then a quadratic, or a linear system).
 
 use super::pair_quadric::{plane_frame, NormalizedSample, PairEquation};
-use super::pairs3_3d::PairsSolver;
-use super::{MinimalSolver, PairObs};
+use super::PairObs;
 use crate::model::Point;
 use crate::polynomial::quadrics::two_conics;
 use crate::polynomial::univariate::quadratic_roots;
 use nalgebra::{Matrix2, Vector2};
 
-impl MinimalSolver<2> for PairsSolver {
-    const SAMPLE_SIZE: usize = 2;
-    const MAX_SOLUTIONS: usize = 4;
-
-    fn solve_into(&self, sample: &[PairObs<2>], out: &mut Vec<Point<2>>) {
+/// Two pairs in 2D: clears `out` and pushes every real, sign-consistent solution (<= 4).
+pub fn solve_pairs2_2d(sample: &[PairObs<2>], out: &mut Vec<Point<2>>) {
+    {
         out.clear();
         if sample.len() != 2 {
             return;
@@ -22,7 +19,7 @@ impl MinimalSolver<2> for PairsSolver {
         let Some(ns) = NormalizedSample::new(sample) else {
             return;
         };
-        let max = <Self as MinimalSolver<2>>::MAX_SOLUTIONS;
+        let max = 4;
         match (ns.equation(0), ns.equation(1)) {
             (PairEquation::Quadric(a), PairEquation::Quadric(b)) => {
                 let mut sols = [Vector2::zeros(); 4];
@@ -53,6 +50,7 @@ impl MinimalSolver<2> for PairsSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::minimal::{MinimalSolver, PairsSolver};
     use crate::model::Tdoa;
     use crate::synth::{frame_rng, random_sensors};
 

@@ -35,11 +35,56 @@ fn restrict2(q: &Quadric<3>, s0: &Vector3<f64>, e: &[Vector3<f64>; 2]) -> Quadri
     }
 }
 
-impl MinimalSolver<3> for PairsSolver {
-    const SAMPLE_SIZE: usize = 3;
-    const MAX_SOLUTIONS: usize = 8;
+/// `D` pairs in `D` dimensions: dispatches to [`solve_pairs3_3d`] or
+/// [`super::pairs2_2d::solve_pairs2_2d`] (any other `D` gives nothing). The copy between
+/// `Point<D>` and the fixed-size points is three small vectors.
+impl<const D: usize> MinimalSolver<D> for PairsSolver {
+    const SAMPLE_SIZE: usize = D;
+    const MAX_SOLUTIONS: usize = if D == 3 {
+        8
+    } else if D == 2 {
+        4
+    } else {
+        0
+    };
 
-    fn solve_into(&self, sample: &[PairObs<3>], out: &mut Vec<Point<3>>) {
+    fn solve_into(&self, sample: &[PairObs<D>], out: &mut Vec<Point<D>>) {
+        out.clear();
+        fn conv<const A: usize, const B: usize>(p: &Point<A>) -> Point<B> {
+            Point::<B>::from_fn(|k, _| if k < A { p[k] } else { 0.0 })
+        }
+        fn conv_obs<const A: usize, const B: usize>(o: &PairObs<A>) -> PairObs<B> {
+            PairObs {
+                ri: conv(&o.ri),
+                rj: conv(&o.rj),
+                z: o.z,
+            }
+        }
+        match D {
+            3 if sample.len() == 3 => {
+                let s3 = [
+                    conv_obs::<D, 3>(&sample[0]),
+                    conv_obs::<D, 3>(&sample[1]),
+                    conv_obs::<D, 3>(&sample[2]),
+                ];
+                let mut tmp = Vec::with_capacity(8);
+                solve_pairs3_3d(&s3, &mut tmp);
+                out.extend(tmp.iter().map(conv::<3, D>));
+            }
+            2 if sample.len() == 2 => {
+                let s2 = [conv_obs::<D, 2>(&sample[0]), conv_obs::<D, 2>(&sample[1])];
+                let mut tmp = Vec::with_capacity(4);
+                super::pairs2_2d::solve_pairs2_2d(&s2, &mut tmp);
+                out.extend(tmp.iter().map(conv::<2, D>));
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Three pairs in 3D: clears `out` and pushes every real, sign-consistent solution (<= 8).
+pub fn solve_pairs3_3d(sample: &[PairObs<3>], out: &mut Vec<Point<3>>) {
+    {
         out.clear();
         if sample.len() != 3 {
             return;
@@ -56,7 +101,7 @@ impl MinimalSolver<3> for PairsSolver {
                 PairEquation::Plane(n, w) => planes.push((n, w)),
             }
         }
-        let max = <Self as MinimalSolver<3>>::MAX_SOLUTIONS;
+        let max = 8;
         match planes.len() {
             0 => {
                 let mut sols = [Vector3::zeros(); 8];

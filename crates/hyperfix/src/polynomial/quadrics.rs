@@ -436,7 +436,7 @@ pub fn two_conics(qs: &[Quadric<2>; 2], out: &mut [Vector2<f64>; 4]) -> usize {
         (val, Matrix2::new(g0[0], g0[1], g1[0], g1[1]))
     };
     let mut count = 0;
-    let mut push = |x: f64, y: f64, out: &mut [Vector2<f64>; 4], count: &mut usize| {
+    let push = |x: f64, y: f64, out: &mut [Vector2<f64>; 4], count: &mut usize| {
         let mut s = r.transpose() * Vector2::new(x, y);
         if *count < 4
             && polish(&mut s, sys)

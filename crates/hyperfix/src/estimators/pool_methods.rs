@@ -1,0 +1,226 @@
+//! The methods of paper 000's comparison (§VI-C): RANSAC over the pool with the 3-pair minimal
+//! solver and truncated-L2 refinement (vii, ours), and the baselines (i)-(vi).
+//!
+//! (i) and (ii) keep the strongest hypothesis per pair (done by the caller); (iii)-(vi) and
+//! RANSAC see every hypothesis of the pool.
+
+use super::averaging::velasco;
+use super::frame::{reference_vector, Context, RefVector, Selected};
+use super::{chan_ho, finish, LocateOptions, Method, Solved, MULTISTART_STARTS, RANDOM_START_STD};
+use crate::estimate::{Estimate, Status};
+use crate::model::{Point, Tdoa};
+use crate::refine::problems::pairs::PairProblem;
+use crate::refine::{lm, Loss};
+use crate::robust::problems::tdoa_pool::TdoaPoolProblem;
+use crate::robust::{ransac, RansacOptions, Sampling};
+use crate::synth::{frame_rng, normal, splitmix64};
+
+/// Share of the frame's distinct pairs that must be inliers by default.
+const MIN_INLIER_SHARE: f64 = 0.15;
+
+/// The sensor nearest the centroid of the array (the paper's "central" microphone 6).
+fn central_sensor<const D: usize>(ctx: &Context<D>) -> usize {
+    // normalised coordinates are centred on the centroid
+    (0..ctx.sensors.len())
+        .min_by(|&a, &b| ctx.sensors[a].norm().total_cmp(&ctx.sensors[b].norm()))
+        .unwrap_or(0)
+}
+
+fn chan_ho_on<const D: usize>(rv: &RefVector<D>) -> Result<Point<D>, Status> {
+    let q_inv = rv.covariance_inverse().ok_or(Status::Degenerate)?;
+    chan_ho::solve(rv, &q_inv).map(|s| s.position)
+}
+
+/// Baseline (i): Chan-Ho on the reference sensor's column of the strongest-hypothesis matrix.
+pub(crate) fn chan_ho_best<const D: usize>(
+    ctx: &Context<D>,
+    sel: &Selected,
+    opts: &LocateOptions,
+) -> Result<Point<D>, Status> {
+    let r = opts.reference.unwrap_or_else(|| central_sensor(ctx));
+    let column: Vec<Tdoa> = sel
+        .pairs
+        .iter()
+        .copied()
+        .filter(|t| t.i == r || t.j == r)
+        .collect();
+    if column.len() < D + 1 {
+        return Err(Status::Underdetermined);
+    }
+    let rv = reference_vector(ctx, &column, Some(r), opts.noise).ok_or(Status::Underdetermined)?;
+    chan_ho_on(&rv)
+}
+
+/// Baseline (ii): Velasco's robust TDOA-matrix denoising, then Chan-Ho on the denoised vector.
+pub(crate) fn velasco_chan_ho<const D: usize>(
+    ctx: &Context<D>,
+    sel: &Selected,
+    opts: &LocateOptions,
+) -> Result<Point<D>, Status> {
+    let avg = velasco(ctx.sensors.len(), &sel.pairs, opts.velasco_outliers)
+        .ok_or(Status::Underdetermined)?;
+    if avg.sensors.len() < D + 2 {
+        return Err(Status::Underdetermined);
+    }
+    let r = opts
+        .reference
+        .filter(|r| avg.local(*r).is_some())
+        .unwrap_or_else(|| {
+            *avg.sensors
+                .iter()
+                .min_by(|&&a, &&b| ctx.sensors[a].norm().total_cmp(&ctx.sensors[b].norm()))
+                .unwrap_or(&avg.sensors[0])
+        });
+    // the denoised vector as a star of consistent pairs on r
+    let rl = avg.local(r).ok_or(Status::Underdetermined)?;
+    let star: Vec<Tdoa> = avg
+        .sensors
+        .iter()
+        .enumerate()
+        .filter(|(_, &s)| s != r)
+        .map(|(a, &s)| Tdoa::new(s, r, avg.z(a, rl)))
+        .collect();
+    let rv = reference_vector(ctx, &star, Some(r), opts.noise).ok_or(Status::Underdetermined)?;
+    chan_ho_on(&rv)
+}
+
+/// Every pool method: RANSAC (vii) and the random-start baselines (iii)-(vi).
+pub(crate) fn locate_pool<const D: usize>(
+    ctx: &Context<D>,
+    tdoas: &[Tdoa],
+    scores: Option<&[f64]>,
+    opts: &LocateOptions,
+    frame: u64,
+) -> Estimate<D> {
+    let normalized: Vec<Tdoa> = tdoas
+        .iter()
+        .map(|t| Tdoa::new(t.i, t.j, t.z / ctx.scale))
+        .collect();
+    let problem = TdoaPoolProblem::new(&ctx.sensors, &normalized, scores);
+    if problem.n_groups < D {
+        return Estimate::failed(Status::Underdetermined);
+    }
+    let seed = splitmix64(opts.ransac.seed, frame);
+    let outcome = match opts.method {
+        Method::Ransac => run_ransac(ctx, &problem, opts, seed),
+        m => random_start(ctx, &problem, opts, m, seed),
+    };
+    match outcome {
+        Ok((solved, chosen, iterations)) => {
+            let sel = Selected {
+                pairs: chosen.iter().map(|&k| problem.cand[k]).collect(),
+                rows: chosen.iter().map(|&k| problem.rows[k]).collect(),
+            };
+            let mut est = finish(ctx, tdoas, &sel, solved, opts);
+            est.iterations = iterations;
+            est.inliers = sel.rows.clone();
+            est.inliers.sort_unstable();
+            est
+        }
+        Err(status) => Estimate::failed(status),
+    }
+}
+
+type PoolOutcome<const D: usize> = Result<(Solved<D>, Vec<usize>, usize), Status>;
+
+fn run_ransac<const D: usize>(
+    ctx: &Context<D>,
+    problem: &TdoaPoolProblem<'_, D>,
+    opts: &LocateOptions,
+    seed: u64,
+) -> PoolOutcome<D> {
+    let ropt = RansacOptions {
+        threshold: opts.ransac.threshold / ctx.scale,
+        seed,
+        ..opts.ransac
+    };
+    let order = match opts.ransac.sampling {
+        Sampling::Uniform => None,
+        _ => problem.quality_order(),
+    };
+    let rep = ransac(problem, &ropt, order);
+    let model = rep.model.ok_or(Status::NoConsensus)?;
+    let min_inliers = opts.min_inliers.unwrap_or_else(|| {
+        (D + 2).max((MIN_INLIER_SHARE * problem.n_groups as f64).round() as usize)
+    });
+    if rep.inliers.len() < min_inliers.max(D) {
+        return Err(Status::NoConsensus);
+    }
+    let solved = Solved {
+        cost: Some(rep.score * ctx.scale * ctx.scale),
+        ..Solved::plain(model)
+    };
+    Ok((solved, rep.inliers, rep.iterations))
+}
+
+/// One candidate per pair for a position: the best-fitting one (used to report the set a
+/// random-start baseline ended up explaining).
+fn best_per_pair<const D: usize>(
+    problem: &TdoaPoolProblem<'_, D>,
+    sensors: &[Point<D>],
+    s: &Point<D>,
+    within: f64,
+) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut k = 0;
+    let n = problem.cand.len();
+    while k < n {
+        let (i, j) = (problem.cand[k].i, problem.cand[k].j);
+        let mut best = (f64::INFINITY, k);
+        let mut e = k;
+        while e < n && problem.cand[e].i == i && problem.cand[e].j == j {
+            let r = problem.cand[e].residual(sensors, s).abs();
+            if r < best.0 {
+                best = (r, e);
+            }
+            e += 1;
+        }
+        if best.0 < within {
+            out.push(best.1);
+        }
+        k = e;
+    }
+    out
+}
+
+/// Baselines (iii)-(vi): LM over every candidate of the pool from random starts.
+fn random_start<const D: usize>(
+    ctx: &Context<D>,
+    problem: &TdoaPoolProblem<'_, D>,
+    opts: &LocateOptions,
+    method: Method,
+    seed: u64,
+) -> PoolOutcome<D> {
+    let trunc = opts.truncation / ctx.scale;
+    let (loss, starts) = match method {
+        Method::L2Random => (Loss::L2, 1),
+        Method::L1Random => (Loss::L1 { eps: 1e-9 }, 1),
+        Method::Tl1Random => (Loss::TruncatedL1(trunc), 1),
+        _ => (Loss::TruncatedL1(trunc), MULTISTART_STARTS),
+    };
+    let mut rng = frame_rng(seed, 1);
+    let std = RANDOM_START_STD / ctx.scale;
+    let mut best: Option<(Point<D>, f64, usize)> = None;
+    for _ in 0..starts {
+        let s0 = Point::<D>::from_fn(|_, _| std * normal(&mut rng));
+        let (s, rep) = lm(
+            &PairProblem {
+                sensors: &ctx.sensors,
+                pairs: &problem.cand,
+            },
+            s0,
+            loss,
+            &opts.lm,
+        );
+        if s.iter().all(|v| v.is_finite()) && best.as_ref().is_none_or(|b| rep.cost < b.1) {
+            best = Some((s, rep.cost, rep.iterations));
+        }
+    }
+    let (s, cost, iterations) = best.ok_or(Status::NoConvergence)?;
+    let chosen = best_per_pair(problem, &ctx.sensors, &s, opts.ransac.threshold / ctx.scale);
+    let solved = Solved {
+        cost: Some(cost * loss.cost_factor(ctx.scale)),
+        ..Solved::plain(s)
+    };
+    Ok((solved, chosen, iterations))
+}

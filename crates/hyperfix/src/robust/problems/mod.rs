@@ -1,0 +1,3 @@
+//! Problems solved by [`crate::robust::ransac`].
+
+pub mod tdoa_pool;

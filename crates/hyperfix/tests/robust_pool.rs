@@ -1,0 +1,103 @@
+//! RANSAC over putative TDOA pools shaped like paper 000's dataset (c): 12 microphones,
+//! four candidates per pair, ~86 % outliers (half of them wall echoes), sigma = 5 samples.
+
+mod common;
+
+use common::{stress, test_seed};
+use hyperfix::synth::{frame_rng, pool_frame, room12, room_path, PoolScene};
+use hyperfix::{locate, Frames, LocateOptions, Method, Sensors, Status, Tdoa};
+
+fn options(seed: u64) -> LocateOptions {
+    let mut o = LocateOptions::new(Method::Ransac);
+    o.ransac.threshold = 3.0 * PoolScene::paper_c().sigma_m();
+    o.ransac.seed = seed;
+    o
+}
+
+#[test]
+fn ransac_locates_95_percent_of_c_frames_within_15_cm() {
+    let seed = test_seed(41);
+    let r = room12();
+    let sensors = Sensors::new(r.clone()).unwrap();
+    let scene = PoolScene::paper_c();
+    let path = room_path(200 * stress(), 0.5);
+    let mut within = 0;
+    let mut inlier_share = 0.0;
+    for (k, s) in path.iter().enumerate() {
+        let mut rng = frame_rng(seed, k as u64);
+        let (t, sc, truth) = pool_frame(&mut rng, &scene, &r, s);
+        inlier_share += truth.iter().filter(|&&x| x).count() as f64 / t.len() as f64;
+        let e = locate(&sensors, &t, Some(&sc), &options(seed), None).unwrap();
+        if let Some(p) = e.position {
+            if (p - s).norm() < 0.15 {
+                within += 1;
+            }
+            // at most one inlier per pair
+            let mut pairs: Vec<(usize, usize)> = e
+                .inliers
+                .iter()
+                .map(|&row| (t[row].i.min(t[row].j), t[row].i.max(t[row].j)))
+                .collect();
+            pairs.sort();
+            let n = pairs.len();
+            pairs.dedup();
+            assert_eq!(n, pairs.len(), "two inliers of one pair in frame {k}");
+        }
+    }
+    let rate = within as f64 / path.len() as f64;
+    eprintln!(
+        "within 15 cm: {within}/{} ({:.1} %), mean inlier share {:.3}",
+        path.len(),
+        100.0 * rate,
+        inlier_share / path.len() as f64
+    );
+    assert!(
+        rate >= 0.95,
+        "only {within}/{} frames within 15 cm (seed {seed})",
+        path.len()
+    );
+}
+
+#[test]
+fn ransac_is_deterministic_and_thread_count_independent() {
+    let seed = test_seed(42);
+    let r = room12();
+    let sensors = Sensors::new(r.clone()).unwrap();
+    let scene = PoolScene::paper_c();
+    let mut all = Vec::new();
+    let mut scores = Vec::new();
+    let mut offsets = vec![0];
+    for (k, s) in room_path(24, 0.5).iter().enumerate() {
+        let mut rng = frame_rng(seed, k as u64);
+        let (t, sc, _) = pool_frame(&mut rng, &scene, &r, s);
+        all.extend(t);
+        scores.extend(sc);
+        offsets.push(all.len());
+    }
+    let frames = Frames::new(offsets, all, Some(scores)).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| hyperfix::locate_batch(&sensors, &frames, &options(seed), None).unwrap())
+    };
+    let a = run(1);
+    let b = run(2);
+    let c = run(1);
+    assert_eq!(a, b);
+    assert_eq!(a, c);
+}
+
+#[test]
+fn too_few_pairs_is_a_status_row() {
+    let r = room12();
+    let sensors = Sensors::new(r.clone()).unwrap();
+    let t = vec![
+        Tdoa::new(0, 1, 0.1),
+        Tdoa::new(0, 1, -0.3),
+        Tdoa::new(2, 3, 0.2),
+    ];
+    let e = locate(&sensors, &t, None, &options(1), None).unwrap();
+    assert_eq!(e.status, Status::Underdetermined);
+}
