@@ -157,6 +157,65 @@ impl<const D: usize> LeastSquaresProblem for Problem<'_, D> {
     }
 }
 
+/// Most re-location rounds after the first joint refinement.
+const RELOCATE_ROUNDS: usize = 3;
+/// Relative cost decrease a re-location round must bring to be followed by another.
+const RELOCATE_GAIN: f64 = 0.01;
+
+/// Sum of squared residuals of event `j` for source `s` with its best (mean) offset.
+fn event_cost<const D: usize>(rx: &[Point<D>], z: &[f64], j: usize, s: &Point<D>) -> (f64, f64) {
+    let n = rx.len();
+    let e: Vec<f64> = (0..n)
+        .filter(|&i| z[j * n + i].is_finite())
+        .map(|i| z[j * n + i] - (rx[i] - s).norm())
+        .collect();
+    let o = e.iter().sum::<f64>() / e.len().max(1) as f64;
+    (e.iter().map(|v| (v - o).powi(2)).sum(), o)
+}
+
+/// Every used source re-located (ML from scratch and from its current position) with the
+/// receivers of `x`; a source moves only when that lowers its own cost. `None` if nothing moved.
+fn relocate<const D: usize>(
+    x: &DVector<f64>,
+    z: &[f64],
+    used: &[bool],
+    n: usize,
+    loc: &LocateOptions,
+) -> Option<DVector<f64>> {
+    let rx: Vec<Point<D>> = (0..n).map(|i| Point::<D>::from_fn(|k, _| x[i * D + k])).collect();
+    let sensors = Sensors::new(rx.clone()).ok()?;
+    let mut y = x.clone();
+    let mut moved = false;
+    for (j, &u) in used.iter().enumerate() {
+        if !u {
+            continue;
+        }
+        let b = n * D + j * (D + 1);
+        let cur = Point::<D>::from_fn(|k, _| x[b + k]);
+        let heard: Vec<usize> = (0..n).filter(|&i| z[j * n + i].is_finite()).collect();
+        let r0 = heard[0];
+        let pairs: Vec<Tdoa> = heard[1..]
+            .iter()
+            .map(|&i| Tdoa::new(i, r0, z[j * n + i] - z[j * n + r0]))
+            .collect();
+        let (mut best_cost, _) = event_cost(&rx, z, j, &cur);
+        for start in [None, Some(cur)] {
+            let Ok(est) = locate(&sensors, &pairs, None, loc, start) else { continue };
+            let Some(s) = est.position.filter(|_| est.status.is_ok()) else { continue };
+            let (cost, o) = event_cost(&rx, z, j, &s);
+            if cost < (1.0 - RELOCATE_GAIN) * best_cost {
+                best_cost = cost;
+                for k in 0..D {
+                    y[b + k] = s[k];
+                }
+                y[b + D] = o;
+                moved = true;
+            }
+        }
+    }
+    moved.then_some(y)
+}
+
 /// The rotation taking `r1 - r0` to the +x axis (and, in 3D, `r2 - r0` into the xy plane).
 fn gauge_rotation<const D: usize>(r: &[Point<D>]) -> Option<SMatrix<f64, D, D>> {
     let b1 = r[1] - r[0];
@@ -318,7 +377,39 @@ pub fn refine_nearfield<const D: usize>(
         report.status = Status::Underdetermined;
         return Ok(report);
     }
-    let (xs, rep) = lm(&problem, x, opts.loss, &opts.lm);
+    // Stage 1: sources and emission times with the receivers held at the start, so that every
+    // source is consistent with one geometry before the receivers move; stage 2: everything.
+    let held = Problem::<D> {
+        z: &z,
+        n_rx: n,
+        used: &report.used,
+        col: vec![None; n * D],
+        n_free_rx: 0,
+    };
+    let (x, _) = lm(&held, x, opts.loss, &opts.lm);
+    let (mut xs, mut rep) = lm(&problem, x, opts.loss, &opts.lm);
+    // A source started on the wrong range branch can hold the joint problem in a local minimum:
+    // re-locate every source with the refined receivers, keep what lowers its own cost, refine
+    // again; stop when the cost no longer drops by a percent.
+    let initial_cost = rep.initial_cost;
+    let mut iterations = rep.iterations;
+    for _ in 0..RELOCATE_ROUNDS {
+        let Some(x2) = relocate::<D>(&xs, &z, &report.used, n, &loc) else { break };
+        let (x3, rep3) = lm(&problem, x2, opts.loss, &opts.lm);
+        iterations += rep3.iterations;
+        if rep3.cost < (1.0 - RELOCATE_GAIN) * rep.cost {
+            xs = x3;
+            rep = rep3;
+        } else {
+            if rep3.cost < rep.cost {
+                xs = x3;
+                rep = rep3;
+            }
+            break;
+        }
+    }
+    rep.initial_cost = initial_cost;
+    rep.iterations = iterations;
     report.initial_cost = rep.initial_cost;
     report.cost = rep.cost;
     report.iterations = rep.iterations;
