@@ -262,6 +262,29 @@ fn triangle_from_conic(
     fit
 }
 
+/// Distance (m) of each point from the fitted ellipse, `|τ_k - P u_k|` with
+/// `u_k = P⁻¹ τ_k / |P⁻¹ τ_k|` (`NaN` for a failed fit).
+pub fn point_residuals(fit: &TriangleFit, points: &[[f64; 2]]) -> Vec<f64> {
+    let p = Matrix2::new(
+        fit.d1,
+        0.0,
+        fit.d2 * fit.alpha.cos(),
+        fit.d2 * fit.alpha.sin(),
+    );
+    let Some(pinv) = p.try_inverse() else {
+        return vec![f64::NAN; points.len()];
+    };
+    points
+        .iter()
+        .map(|t| {
+            let tau = nalgebra::Vector2::new(t[0], t[1]);
+            let u = pinv * tau;
+            let nu = u.norm();
+            (if nu > 0.0 { tau - p * (u / nu) } else { tau }).norm()
+        })
+        .collect()
+}
+
 /// RMS of `|τ_k - P u_k|` with `u_k = P⁻¹ τ_k / |P⁻¹ τ_k|`.
 fn eccentric_rms(fit: &TriangleFit, points: &[[f64; 2]]) -> f64 {
     let p = Matrix2::new(

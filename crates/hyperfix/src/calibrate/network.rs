@@ -185,6 +185,72 @@ impl NetworkReport {
     }
 }
 
+/// Points farther from a triplet's ellipse than this many robust spreads (1.4826 × median
+/// distance) are dropped and the ellipse refitted: a mismatched onset corrupts every triplet that
+/// contains its receiver, so the per-pair median alone cannot absorb it.
+pub const TRIPLET_OUTLIER_SPREADS: f64 = 5.0;
+/// Floor of that threshold (m): points closer than this are never dropped.
+pub const TRIPLET_OUTLIER_FLOOR: f64 = 0.5;
+
+/// Most points [`robust_fit`] drops by norm to find a first ellipse, as a fraction.
+pub const TRIPLET_MAX_DROP: f64 = 0.2;
+
+/// [`fit_ellipse`] made robust to gross outliers: when the fit on every point fails, the points
+/// with the largest TDOAs are dropped one at a time (at most [`TRIPLET_MAX_DROP`] of them) until
+/// it succeeds; then, up to three rounds, every original point within
+/// [`TRIPLET_OUTLIER_SPREADS`] robust spreads of the current ellipse is kept and the ellipse
+/// refitted on those.
+pub fn robust_fit(pts: &[[f64; 2]], opts: &EllipseOptions) -> Result<TriangleFit> {
+    let mut fit = fit_ellipse(pts, opts)?;
+    if !fit.status.is_ok() {
+        let mut order: Vec<usize> = (0..pts.len()).collect();
+        order.sort_by(|&a, &b| {
+            let na = pts[a][0].hypot(pts[a][1]);
+            let nb = pts[b][0].hypot(pts[b][1]);
+            na.total_cmp(&nb)
+        });
+        let max_drop = ((pts.len() as f64) * TRIPLET_MAX_DROP).floor() as usize;
+        for drop in 1..=max_drop.min(pts.len().saturating_sub(3)) {
+            let sub: Vec<[f64; 2]> = order[..pts.len() - drop].iter().map(|&k| pts[k]).collect();
+            let f = fit_ellipse(&sub, opts)?;
+            if f.status.is_ok() {
+                fit = f;
+                break;
+            }
+        }
+        if !fit.status.is_ok() {
+            return Ok(fit);
+        }
+    }
+    let mut kept_n = usize::MAX;
+    for _ in 0..3 {
+        let r = super::ellipsoid::point_residuals(&fit, pts);
+        let mut sorted = r.clone();
+        sorted.sort_by(f64::total_cmp);
+        let thr = (TRIPLET_OUTLIER_SPREADS * 1.4826 * sorted[sorted.len() / 2])
+            .max(TRIPLET_OUTLIER_FLOOR);
+        let next: Vec<[f64; 2]> = pts
+            .iter()
+            .zip(&r)
+            .filter(|(_, &e)| e <= thr)
+            .map(|(p, _)| *p)
+            .collect();
+        if next.len() == kept_n || next.len() < 3 {
+            break;
+        }
+        kept_n = next.len();
+        if next.len() == pts.len() && fit.n_points == pts.len() {
+            break;
+        }
+        let refit = fit_ellipse(&next, opts)?;
+        if !refit.status.is_ok() {
+            break;
+        }
+        fit = refit;
+    }
+    Ok(fit)
+}
+
 /// Every triplet fit on `arr`.
 pub fn triplet_fits(arr: &Arrivals, opts: &EllipseOptions, speed: SpeedOfSound) -> Vec<TripletFit> {
     let n = arr.n_receivers();
@@ -208,7 +274,7 @@ pub fn triplet_fits(arr: &Arrivals, opts: &EllipseOptions, speed: SpeedOfSound) 
                     _ => None,
                 })
                 .collect();
-            let fit = match fit_ellipse(&pts, opts) {
+            let fit = match robust_fit(&pts, opts) {
                 Ok(f) => f,
                 Err(_) => TriangleFit {
                     d1: f64::NAN,

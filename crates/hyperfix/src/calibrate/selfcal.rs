@@ -182,7 +182,9 @@ fn relocate<const D: usize>(
     n: usize,
     loc: &LocateOptions,
 ) -> Option<DVector<f64>> {
-    let rx: Vec<Point<D>> = (0..n).map(|i| Point::<D>::from_fn(|k, _| x[i * D + k])).collect();
+    let rx: Vec<Point<D>> = (0..n)
+        .map(|i| Point::<D>::from_fn(|k, _| x[i * D + k]))
+        .collect();
     let sensors = Sensors::new(rx.clone()).ok()?;
     let mut y = x.clone();
     let mut moved = false;
@@ -200,8 +202,12 @@ fn relocate<const D: usize>(
             .collect();
         let (mut best_cost, _) = event_cost(&rx, z, j, &cur);
         for start in [None, Some(cur)] {
-            let Ok(est) = locate(&sensors, &pairs, None, loc, start) else { continue };
-            let Some(s) = est.position.filter(|_| est.status.is_ok()) else { continue };
+            let Ok(est) = locate(&sensors, &pairs, None, loc, start) else {
+                continue;
+            };
+            let Some(s) = est.position.filter(|_| est.status.is_ok()) else {
+                continue;
+            };
             let (cost, o) = event_cost(&rx, z, j, &s);
             if cost < (1.0 - RELOCATE_GAIN) * best_cost {
                 best_cost = cost;
@@ -394,7 +400,9 @@ pub fn refine_nearfield<const D: usize>(
     let initial_cost = rep.initial_cost;
     let mut iterations = rep.iterations;
     for _ in 0..RELOCATE_ROUNDS {
-        let Some(x2) = relocate::<D>(&xs, &z, &report.used, n, &loc) else { break };
+        let Some(x2) = relocate::<D>(&xs, &z, &report.used, n, &loc) else {
+            break;
+        };
         let (x3, rep3) = lm(&problem, x2, opts.loss, &opts.lm);
         iterations += rep3.iterations;
         if rep3.cost < (1.0 - RELOCATE_GAIN) * rep.cost {

@@ -2,3 +2,4 @@
 
 pub mod pairs;
 pub mod reference_cov;
+pub mod smoothing;
