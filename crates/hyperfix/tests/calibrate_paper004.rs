@@ -217,28 +217,6 @@ fn implausible_arrivals_are_filtered_automatically() {
         ..NetworkOptions::default()
     };
     let rep = ellipse_network(&arr, &opts).unwrap();
-    {
-        eprintln!(
-            "DEBUG {} {:?} {}",
-            rep.status,
-            rep.note,
-            rep.n_triplets_ok()
-        );
-        let a = procrustes(&rep.positions, &nodes, true, false).unwrap();
-        eprintln!("DEBUG status {} errors {:?}", rep.status, a.errors);
-        let c = 343.0;
-        for &(e, r, _) in &bad {
-            let row = arr.row(e);
-            for j in 0..8 {
-                let dd = (rep.positions[r] - rep.positions[j]).norm();
-                eprintln!(
-                    "e{e} r{r} j{j}: |c dt| {:.1} bound {:.1}",
-                    (c * (row[r] - row[j])).abs(),
-                    1.2 * dd + 1.0
-                );
-            }
-        }
-    }
     for &(e, r, _) in &bad {
         assert!(
             rep.removed.contains(&(e, r)),
