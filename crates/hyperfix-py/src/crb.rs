@@ -66,12 +66,21 @@ fn crb_impl<'py, const D: usize>(
             hyperfix::crb_pairs(&s, &src, &pr, sigma)
         }
         (Some(p), NoiseModel::Arrivals) => {
-            let mut members: Vec<usize> = p
-                .as_array()
-                .iter()
-                .filter(|&&v| v >= 0)
-                .map(|&v| v as usize)
-                .collect();
+            if p.shape()[1] != 2 {
+                return Err(input_error(format!(
+                    "pairs: expected shape (P, 2), got {:?}",
+                    p.shape()
+                )));
+            }
+            let flat: Vec<i64> = p.as_array().iter().copied().collect();
+            if let Some(k) = flat.iter().position(|&v| v < 0) {
+                return Err(input_error(format!(
+                    "pairs[{}, {}] is negative",
+                    k / 2,
+                    k % 2
+                )));
+            }
+            let mut members: Vec<usize> = flat.iter().map(|&v| v as usize).collect();
             members.sort_unstable();
             members.dedup();
             hyperfix::crb_arrivals(&s, &src, &members, sigma)

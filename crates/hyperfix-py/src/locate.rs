@@ -2,6 +2,7 @@
 
 use crate::arrays::{self, with_threads};
 use crate::errors::{input_error, to_pyerr};
+use hyperfix::robust::{RansacOptions, Sampling};
 use hyperfix::{
     Estimate, LmOptions, LocateOptions, Loss, Method, MlFormulation, NoiseModel, Point,
 };
@@ -9,6 +10,30 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+/// Robust-estimation keyword options, gathered so the signatures stay readable.
+#[derive(Clone, Copy, Debug)]
+pub struct RobustArgs {
+    pub threshold: f64,
+    pub confidence: f64,
+    pub min_iterations: usize,
+    pub ransac_max_iterations: usize,
+    pub min_inliers: Option<usize>,
+    pub seed: u64,
+    pub velasco_outliers: usize,
+    pub truncation: f64,
+}
+
+fn sampling(name: &str) -> PyResult<Sampling> {
+    match name {
+        "auto" => Ok(Sampling::Auto),
+        "uniform" => Ok(Sampling::Uniform),
+        "prosac" => Ok(Sampling::Prosac),
+        _ => Err(input_error(format!(
+            "unknown sampling '{name}' (allowed: auto, uniform, prosac)"
+        ))),
+    }
+}
 
 #[allow(clippy::too_many_arguments)]
 fn options(
@@ -20,6 +45,8 @@ fn options(
     sigma: Option<f64>,
     formulation: &str,
     max_iterations: usize,
+    robust: RobustArgs,
+    sampling_name: &str,
 ) -> PyResult<LocateOptions> {
     let reference = match reference {
         Some(r) if r < 0 => {
@@ -39,6 +66,18 @@ fn options(
             max_iterations,
             ..LmOptions::default()
         },
+        ransac: RansacOptions {
+            threshold: robust.threshold,
+            confidence: robust.confidence,
+            min_iterations: robust.min_iterations,
+            max_iterations: robust.ransac_max_iterations,
+            sampling: sampling(sampling_name)?,
+            seed: robust.seed,
+            ..RansacOptions::default()
+        },
+        min_inliers: robust.min_inliers,
+        velasco_outliers: robust.velasco_outliers,
+        truncation: robust.truncation,
     })
 }
 
@@ -57,6 +96,8 @@ fn batch_to_dict<'py, const D: usize>(
     let mut n_used = Array1::<i64>::zeros(f);
     let mut residuals = Array1::<f64>::from_elem(n_meas, f64::NAN);
     let mut n_candidates = Array1::<i64>::zeros(f);
+    let mut n_inliers = Array1::<i64>::zeros(f);
+    let mut inlier = Array1::<bool>::from_elem(n_meas, false);
     let mut notes: Vec<String> = Vec::with_capacity(f);
     for (k, e) in est.iter().enumerate() {
         if let Some(p) = e.position {
@@ -76,6 +117,7 @@ fn batch_to_dict<'py, const D: usize>(
         iterations[k] = e.iterations as i64;
         n_used[k] = e.n_used as i64;
         n_candidates[k] = e.candidates.len() as i64;
+        n_inliers[k] = e.inliers.len() as i64;
         notes.push(e.note.unwrap_or("").to_string());
     }
     let d = PyDict::new(py);
@@ -87,15 +129,42 @@ fn batch_to_dict<'py, const D: usize>(
     d.set_item("n_used", n_used.into_pyarray(py))?;
     d.set_item("n_candidates", n_candidates.into_pyarray(py))?;
     d.set_item("notes", notes)?;
-    // Residuals are per input measurement, frames contiguous in input order.
+    // Residuals and inlier flags are per input measurement, frames contiguous in input order.
     let mut at = 0;
     for e in est {
         let n = e.residuals.len();
         for (k, r) in e.residuals.iter().enumerate() {
             residuals[at + k] = *r;
         }
+        for &row in &e.inliers {
+            if at + row < n_meas {
+                inlier[at + row] = true;
+            }
+        }
         at += n;
     }
+    // Minimal-solver candidates, flat with per-frame offsets.
+    let mut cand_offsets = Vec::with_capacity(f + 1);
+    cand_offsets.push(0i64);
+    let total: usize = est.iter().map(|e| e.candidates.len()).sum();
+    let mut cands = Array2::<f64>::zeros((total, D));
+    let mut c = 0;
+    for e in est {
+        for p in &e.candidates {
+            for a in 0..D {
+                cands[(c, a)] = p[a];
+            }
+            c += 1;
+        }
+        cand_offsets.push(c as i64);
+    }
+    d.set_item("candidates", cands.into_pyarray(py))?;
+    d.set_item(
+        "candidate_offsets",
+        Array1::from_vec(cand_offsets).into_pyarray(py),
+    )?;
+    d.set_item("n_inliers", n_inliers.into_pyarray(py))?;
+    d.set_item("inlier", inlier.into_pyarray(py))?;
     d.set_item("residuals", residuals.into_pyarray(py))?;
     Ok(d)
 }
@@ -140,7 +209,9 @@ fn run_batch<'py, const D: usize>(
 /// Locate every frame. See `hyperfix.locate` for the documented Python API.
 #[pyfunction]
 #[pyo3(signature = (sensors, offsets, i, j, z, *, scores=None, method="ml", loss="l2", loss_scale=None,
-    reference=None, noise="pairs", sigma=None, formulation="pairs", starts=None, max_iterations=100, threads=None))]
+    reference=None, noise="pairs", sigma=None, formulation="pairs", starts=None, max_iterations=100, threads=None,
+    threshold=0.05, confidence=0.99, min_iterations=20, ransac_max_iterations=5000, min_inliers=None,
+    sampling="auto", seed=0, velasco_outliers=5, truncation=0.2))]
 #[allow(clippy::too_many_arguments)]
 pub fn locate_batch<'py>(
     py: Python<'py>,
@@ -160,7 +231,26 @@ pub fn locate_batch<'py>(
     starts: Option<PyReadonlyArray2<'py, f64>>,
     max_iterations: usize,
     threads: Option<usize>,
+    threshold: f64,
+    confidence: f64,
+    min_iterations: usize,
+    ransac_max_iterations: usize,
+    min_inliers: Option<usize>,
+    sampling: &str,
+    seed: u64,
+    velasco_outliers: usize,
+    truncation: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let robust = RobustArgs {
+        threshold,
+        confidence,
+        min_iterations,
+        ransac_max_iterations,
+        min_inliers,
+        seed,
+        velasco_outliers,
+        truncation,
+    };
     let opts = options(
         method,
         loss,
@@ -170,6 +260,8 @@ pub fn locate_batch<'py>(
         sigma,
         formulation,
         max_iterations,
+        robust,
+        sampling,
     )?;
     match arrays::dimension(&sensors)? {
         2 => run_batch::<2>(

@@ -22,7 +22,7 @@ fn main() {
         println!("noise model: {noise:?}");
         println!("| method | RMSE (mm) | sqrt(mean tr CRB) (mm) | RMSE / CRB | median error (mm) | failed |");
         println!("|---|---|---|---|---|---|");
-        let configs: Vec<(String, LocateOptions)> = Method::ALL
+        let configs: Vec<(String, LocateOptions)> = Method::CLASSICAL
             .iter()
             .filter(|m| **m != Method::Minimal)
             .map(|&m| {

@@ -38,7 +38,7 @@ fn main() {
         .expect("pool");
     println!("{n} frames, {threads} thread(s)");
     let only = std::env::var("HYPERFIX_METHOD").ok();
-    for m in Method::ALL
+    for m in Method::CLASSICAL
         .into_iter()
         .filter(|m| only.as_deref().is_none_or(|o| o == m.name()))
     {

@@ -32,6 +32,22 @@ pub struct Crb<const D: usize> {
     pub status: Status,
 }
 
+/// Rejects an information matrix that overflowed (sigma or geometry at the edge of the float range).
+fn finite_information<const D: usize>(
+    info: SMatrix<f64, D, D>,
+    sigma: f64,
+) -> Result<SMatrix<f64, D, D>> {
+    if info.iter().all(|v| v.is_finite()) {
+        Ok(info)
+    } else {
+        Err(Error::invalid(
+            "sigma",
+            sigma,
+            "too small for this geometry: the Fisher information overflows",
+        ))
+    }
+}
+
 fn from_information<const D: usize>(info: SMatrix<f64, D, D>) -> Crb<D> {
     // nalgebra's eigen-solver needs a typenum dimension; D is generic, so go through DMatrix.
     let eig = nalgebra::SymmetricEigen::new(DMatrix::from_fn(D, D, |r, c| info[(r, c)]));
@@ -141,7 +157,7 @@ pub fn crb_pairs<const D: usize>(
             unit_and_range(source, &sensors.get(i)).0 - unit_and_range(source, &sensors.get(j)).0;
         info += g * g.transpose() / (sigma * sigma);
     }
-    Ok(from_information(info))
+    Ok(from_information(finite_information(info, sigma)?))
 }
 
 /// CRB when every sensor in `members` hears the source with an independent arrival error of std
@@ -178,7 +194,7 @@ pub fn crb_arrivals<const D: usize>(
         let g = uk - mean;
         info += g * g.transpose() / (sigma * sigma);
     }
-    Ok(from_information(info))
+    Ok(from_information(finite_information(info, sigma)?))
 }
 
 /// CRB for a reference vector `d_k = D_{others[k]} - D_ref` with covariance `q` (m²).

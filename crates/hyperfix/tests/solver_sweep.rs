@@ -124,7 +124,7 @@ fn too_few_sensors_is_a_status_not_an_error() {
         Tdoa::new(2, 1, Tdoa::predict(&r, 2, 1, &s)),
     ];
     let sensors = Sensors::new(r).unwrap();
-    for m in Method::ALL {
+    for m in Method::CLASSICAL {
         let e = locate(&sensors, &pairs, None, &LocateOptions::new(m), None).unwrap();
         assert_eq!(e.status, Status::Underdetermined, "{}", m.name());
         assert!(e.position.is_none());

@@ -24,6 +24,11 @@ use crate::linalg::lstsq;
 use crate::model::{Point, SpeedOfSound};
 use nalgebra::{DMatrix, DVector, SMatrix};
 
+/// Default outlier threshold in robust standard deviations: wide enough that the systematic
+/// residuals of sources that are not quite far away (Pyramic: about 4 m from a 0.25 m array) are
+/// kept, narrow enough that millisecond gross errors never are.
+pub const OUTLIER_SIGMAS_DEFAULT: f64 = 10.0;
+
 /// Options of [`farfield_calibrate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FarFieldOptions {
@@ -41,7 +46,7 @@ impl Default for FarFieldOptions {
     fn default() -> Self {
         FarFieldOptions {
             speed: SpeedOfSound::default(),
-            outlier_sigmas: 5.0,
+            outlier_sigmas: OUTLIER_SIGMAS_DEFAULT,
             max_sweeps: 300,
             tolerance: 1e-10,
         }
@@ -351,7 +356,7 @@ pub fn farfield_calibrate<const D: usize>(
         }
         let e = affine_residuals(&x, &w, &o);
         let (_, cost) = reweight(&e, &mut weight);
-        if last - cost <= opts.tolerance * last.max(floor * floor) && cost <= last {
+        if last.is_finite() && (last - cost).abs() <= opts.tolerance * last.max(floor * floor) {
             break;
         }
         last = cost;
@@ -496,7 +501,7 @@ pub fn farfield_calibrate<const D: usize>(
         }
         let e = exact_residuals(&r, &nd, &o);
         let (_, cost) = reweight(&e, &mut weight);
-        if last - cost <= opts.tolerance * last.max(floor * floor) && cost <= last {
+        if last.is_finite() && (last - cost).abs() <= opts.tolerance * last.max(floor * floor) {
             break;
         }
         last = cost;
@@ -530,6 +535,11 @@ pub fn farfield_calibrate<const D: usize>(
     for &j in &events {
         rep.directions[j] = nd[j];
         rep.offsets[j] = tref[j] + o[j] / c;
+    }
+    if r.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
+        rep.status = Status::NoConvergence;
+        rep.note = Some("the refinement diverged (non-finite receivers)");
+        return Ok(rep);
     }
     rep.receivers = r;
     Ok(rep)

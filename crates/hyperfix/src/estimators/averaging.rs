@@ -109,6 +109,8 @@ pub(crate) fn average_unchecked(
     if pairs.is_empty() {
         return None;
     }
+    // Size the work arrays by the sensors actually named, not by a possibly huge `n_sensors`.
+    let n_sensors = n_sensors.min(pairs.iter().map(|t| t.i.max(t.j)).max().unwrap_or(0) + 1);
     let mut uf = UnionFind::new(n_sensors);
     for t in pairs {
         uf.union(t.i, t.j);

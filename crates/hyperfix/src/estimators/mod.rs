@@ -62,7 +62,23 @@ pub enum Method {
 
 impl Method {
     /// Every method, in the order of the docs.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 13] = [
+        Method::Spherical,
+        Method::Srls,
+        Method::ChanHo,
+        Method::Plane,
+        Method::Minimal,
+        Method::Ml,
+        Method::Ransac,
+        Method::ChanHoBest,
+        Method::Velasco,
+        Method::L2Random,
+        Method::L1Random,
+        Method::Tl1Random,
+        Method::Tl1Multistart,
+    ];
+    /// The closed-form and ML methods (one hypothesis per pair, no randomness).
+    pub const CLASSICAL: [Method; 6] = [
         Method::Spherical,
         Method::Srls,
         Method::ChanHo,
@@ -70,8 +86,22 @@ impl Method {
         Method::Minimal,
         Method::Ml,
     ];
-    /// Their names.
-    pub const NAMES: [&'static str; 6] = ["spherical", "srls", "chan-ho", "plane", "minimal", "ml"];
+    /// Their names, in the order of [`Method::ALL`].
+    pub const NAMES: [&'static str; 13] = [
+        "spherical",
+        "srls",
+        "chan-ho",
+        "plane",
+        "minimal",
+        "ml",
+        "ransac",
+        "chan-ho-best",
+        "velasco",
+        "l2-random",
+        "l1-random",
+        "tl1-random",
+        "tl1-multistart",
+    ];
 
     /// The name used by the CLI and the Python API.
     pub fn name(self) -> &'static str {
@@ -611,6 +641,10 @@ pub(crate) fn finish<const D: usize>(
     let cost = solved
         .cost
         .unwrap_or_else(|| sel.rows.iter().map(|&r| residuals[r] * residuals[r]).sum());
+    if !cost.is_finite() || residuals.iter().any(|e| !e.is_finite()) {
+        // Only reachable with coordinates near the float range: never report it as a success.
+        return Estimate::failed(Status::Degenerate);
+    }
     Estimate {
         position: Some(s),
         covariance: covariance(&geo, tdoas, &sel.rows, &residuals, opts.noise, opts.sigma),
