@@ -5,6 +5,7 @@
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod arrays;
+mod calibrate;
 mod crb;
 mod errors;
 mod locate;
@@ -41,5 +42,16 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(locate::minimal_reference, m)?)?;
     m.add_function(wrap_pyfunction!(crb::crb, m)?)?;
     m.add_function(wrap_pyfunction!(speed_of_sound, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::fit_ellipse_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::fit_ellipsoid, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::ellipse_network, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::farfield_calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::refine_nearfield, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::classical_mds, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::smacof, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::procrustes, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::fit_clock, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::detect_onsets, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::match_onsets, m)?)?;
     Ok(())
 }
