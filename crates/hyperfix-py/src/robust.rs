@@ -87,7 +87,7 @@ fn smooth_impl<'py, const D: usize>(
 /// Smooth a whole path (paper 000 eq. 14). See `hyperfix.smooth`.
 #[pyfunction]
 #[pyo3(signature = (sensors, offsets, i, j, z, init, *, times=None, lambda_=1e3, threshold=0.05,
-    refine_sensors=false, max_iterations=50, threads=None))]
+    refine_sensors=false, max_iterations=50, min_start_inliers=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn smooth<'py>(
     py: Python<'py>,
@@ -102,6 +102,7 @@ pub fn smooth<'py>(
     threshold: f64,
     refine_sensors: bool,
     max_iterations: usize,
+    min_start_inliers: Option<usize>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = SmoothingOptions {
@@ -109,6 +110,7 @@ pub fn smooth<'py>(
         threshold,
         refine_sensors,
         max_iterations,
+        min_start_inliers,
     };
     let times = times.map(|t| arrays::vec1(&t));
     match arrays::dimension(&sensors)? {

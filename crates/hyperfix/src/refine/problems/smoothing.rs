@@ -39,6 +39,11 @@ pub struct SmoothingOptions {
     pub refine_sensors: bool,
     /// Levenberg-Marquardt iterations.
     pub max_iterations: usize,
+    /// A start is trusted only when this many pairs have a candidate within `threshold` of it;
+    /// other frames are re-initialised from their trusted neighbours (a wild per-frame estimate
+    /// would otherwise drag its neighbours away through the prior). `None`: `max(D + 2, 15 %` of
+    /// the frame's pairs`)`, the RANSAC acceptance rule; `Some(0)` trusts every start.
+    pub min_start_inliers: Option<usize>,
 }
 
 impl Default for SmoothingOptions {
@@ -48,6 +53,7 @@ impl Default for SmoothingOptions {
             threshold: 0.05,
             refine_sensors: false,
             max_iterations: 50,
+            min_start_inliers: None,
         }
     }
 }
@@ -540,6 +546,42 @@ impl<const D: usize> Problem<'_, D> {
     }
 }
 
+/// The starts that explain enough of their frame's pool (see
+/// [`SmoothingOptions::min_start_inliers`]); the others become `None`.
+fn trusted_starts<const D: usize>(
+    pool: &Pool,
+    ctx: &Context<D>,
+    init: &[Option<Point<D>>],
+    opts: &SmoothingOptions,
+) -> Vec<Option<Point<D>>> {
+    const SHARE: f64 = 0.15;
+    let t = opts.threshold / ctx.scale;
+    (0..init.len())
+        .into_par_iter()
+        .map(|k| {
+            let p = init[k]?;
+            let (g0, g1) = (pool.frame_groups[k], pool.frame_groups[k + 1]);
+            let need = opts
+                .min_start_inliers
+                .unwrap_or_else(|| (D + 2).max((SHARE * (g1 - g0) as f64).round() as usize));
+            if need == 0 {
+                return Some(p);
+            }
+            let s = ctx.to_normalized(&p);
+            let ranges: Vec<f64> = ctx.sensors.iter().map(|r| (r - s).norm()).collect();
+            let inl = (g0..g1)
+                .filter(|&g| {
+                    (pool.group_cands[g]..pool.group_cands[g + 1]).any(|c| {
+                        let cd = &pool.cands[c];
+                        (cd.z - (ranges[cd.i as usize] - ranges[cd.j as usize])).abs() < t
+                    })
+                })
+                .count();
+            (inl >= need).then_some(p)
+        })
+        .collect()
+}
+
 /// Linear interpolation (by frame time or index) of the frames without an initial position.
 fn fill_initial<const D: usize>(
     init: &[Option<Point<D>>],
@@ -644,10 +686,12 @@ pub fn smooth_path<const D: usize>(
             }
         }
     }
-    let start = fill_initial(init, times)
-        .ok_or_else(|| Error::invalid("init", "all empty", "no frame has an initial position"))?;
     let ctx = Context::new(sensors);
     let pool = Pool::new(frames, ctx.scale);
+    let trusted = trusted_starts(&pool, &ctx, init, opts);
+    let start = fill_initial(&trusted, times)
+        .or_else(|| fill_initial(init, times))
+        .ok_or_else(|| Error::invalid("init", "all empty", "no frame has an initial position"))?;
     // Gauge frame (identity rotation when the sensors stay fixed).
     let (rot, origin, frozen) = if opts.refine_sensors {
         let (a, b, c) = gauge_sensors(&ctx.sensors);

@@ -1,0 +1,201 @@
+"""Paper 000's evaluation, reproduced on simulated data (Fig. 3 and the % within 15 cm).
+
+Builds four datasets shaped like the paper's (12 microphones spanning 4.0 x 4.6 x 1.5 m, a smooth
+moving source, 96 kHz, c = 343 m/s, hop 1000 samples):
+
+(a) one hypothesis, sigma = 2 samples, no missing data, no outliers;
+(b) as (a) with 20 % missing and 20 % outliers;
+(c) four hypotheses per pair, inlier sigma 5 samples, about 86 % outliers (half of them
+    first-order wall echoes, which agree with each other across pairs sharing a microphone);
+(d) as (c) with the microphone positions given to the locators perturbed by ``--mic-error``
+    (default 3 cm per coordinate), as if self-calibrated.
+
+Every method of the paper's comparison, (i)-(vii), locates every frame; each result is then
+smoothed over the whole path (eq. 14). A numpy/scipy grid-vote baseline is run on (c) for scale.
+Prints a markdown table and writes the Fig.-3-like PNG.
+
+Run: ``.venv/bin/python examples/paper000_evaluation.py [--frames 3000] [--seed 1] [--out out/paper000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hyperfix import _core
+
+ROOM = (4.0, 4.6, 1.5)
+FS = 96_000.0
+C = 343.0
+HOP_S = 1000.0 / FS
+METHODS = [
+    ("(i) Chan-Ho", "chan-ho-best"),
+    ("(ii) Velasco", "velasco"),
+    ("(iii) L2 random", "l2-random"),
+    ("(iv) L1 random", "l1-random"),
+    ("(v) trunc. L1 random", "tl1-random"),
+    ("(vi) trunc. L1 x10", "tl1-multistart"),
+    ("(vii) RANSAC + tL2 (ours)", "ransac"),
+]
+
+
+def room12() -> np.ndarray:
+    """The 12 microphones of ``hyperfix::synth::room12`` (walls of the 4.0 x 4.6 x 1.5 m box)."""
+    x, y, z = ROOM
+    return np.array(
+        [
+            [0, 0, 0], [x, 0, 0.2], [x, y, 0], [0, y, 0.3], [0.5 * x, 0, z], [x, 0.5 * y, z],
+            [0.5 * x, y, z], [0, 0.5 * y, z], [0, 0, z], [x, y, z], [0.3 * x, 0, 0.6 * z], [x, 0.7 * y, 0.4 * z],
+        ],
+        dtype=float,
+    )
+
+
+def path(n: int) -> np.ndarray:
+    """A smooth source path inside the room (about 0.3 m/s)."""
+    t = np.arange(n) * HOP_S
+    return np.c_[
+        2.0 + 1.3 * np.sin(0.21 * t),
+        2.3 + 1.6 * np.sin(0.13 * t + 0.7),
+        0.75 + 0.45 * np.sin(0.31 * t + 1.9),
+    ]
+
+
+def dataset(name: str, truth: np.ndarray, mics: np.ndarray, seed: int, mic_error: float):
+    """Pools of one dataset and the microphone positions the locators are given."""
+    pool = _core.simulate_pool(mics, truth, dataset=name, room=ROOM, fs=FS, c=C, seed=seed)
+    given = mics
+    if name == "d":
+        rng = np.random.default_rng(seed + 1000)
+        given = mics + mic_error * rng.standard_normal(mics.shape)
+    return pool, given
+
+
+def threshold(name: str, mic_error: float) -> float:
+    """3 sigma of the TDOA error: GCC noise, plus the microphone errors for (d)."""
+    sigma = (2.0 if name in "ab" else 5.0) * C / FS
+    if name == "d":
+        sigma = np.hypot(sigma, np.sqrt(2.0) * mic_error)
+    return 3.0 * sigma
+
+
+def grid_vote(mics: np.ndarray, pool: dict, frames: np.ndarray, t: float, step: float = 0.1) -> np.ndarray:
+    """A careful numpy/scipy baseline: vote over a 10 cm grid of the room (one vote per pair),
+    take the best cell, then scipy's robust least squares on the candidates near it."""
+    from scipy.optimize import least_squares
+
+    g = np.stack(np.meshgrid(*[np.arange(-0.2, L + 0.2 + 1e-9, step) for L in ROOM], indexing="ij"), -1).reshape(-1, 3)
+    dist = np.linalg.norm(g[:, None, :] - mics[None, :, :], axis=2)
+    out = np.full((len(frames), 3), np.nan)
+    off, I, J, Z = pool["offsets"], pool["i"], pool["j"], pool["z"]
+    for n, k in enumerate(frames):
+        sl = slice(off[k], off[k + 1])
+        i, j, z = I[sl], J[sl], Z[sl]
+        if len(z) < 3:
+            continue
+        pred = dist[:, i] - dist[:, j]
+        hit = np.abs(pred - z[None, :]) < max(t, step)
+        pair = i * len(mics) + j
+        votes = np.zeros(len(g))
+        for p in np.unique(pair):
+            votes += hit[:, pair == p].any(axis=1)
+        s0 = g[np.argmax(votes)]
+
+        def res(s: np.ndarray) -> np.ndarray:
+            return z - (np.linalg.norm(mics[i] - s, axis=1) - np.linalg.norm(mics[j] - s, axis=1))
+
+        out[n] = least_squares(res, s0, loss="soft_l1", f_scale=t).x
+    return out
+
+
+def within(est: np.ndarray, truth: np.ndarray, radius: float = 0.15) -> float:
+    err = np.linalg.norm(est - truth, axis=1)
+    return 100.0 * float(np.mean(np.nan_to_num(err, nan=np.inf) < radius))
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description="Reproduce paper 000's Fig. 3 on simulated data.")
+    ap.add_argument("--frames", type=int, default=3000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--mic-error", type=float, default=0.03, help="std of the (d) microphone error per coordinate, m")
+    ap.add_argument("--lambda", dest="lam", type=float, default=1e3)
+    ap.add_argument("--grid-frames", type=int, default=300, help="frames of (c) for the grid-vote baseline")
+    ap.add_argument("--out", type=Path, default=Path("out/paper000"))
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    mics = room12()
+    truth = path(args.frames)
+    results: dict[str, dict[str, tuple[float, float]]] = {}
+    timing = {}
+    for ds in "abcd":
+        pool, given = dataset(ds, truth, mics, args.seed, args.mic_error)
+        t = threshold(ds, args.mic_error)
+        share = 100.0 * np.mean(~pool["is_true"])
+        results[ds] = {}
+        for label, method in METHODS:
+            t0 = time.perf_counter()
+            est = _core.locate_batch(given, pool["offsets"], pool["i"], pool["j"], pool["z"], scores=pool["score"],
+                                     method=method, threshold=t, seed=args.seed)
+            timing[(ds, method)] = time.perf_counter() - t0
+            pos = est["position"]
+            sm = _core.smooth(given, pool["offsets"], pool["i"], pool["j"], pool["z"], pos, lambda_=args.lam,
+                              threshold=t, refine_sensors=(ds == "d"))
+            results[ds][label] = (within(pos, truth), within(sm["position"], truth))
+        print(f"dataset ({ds}): {len(pool['z'])} candidates, {share:.1f} % outliers, threshold {100 * t:.1f} cm")
+
+    frames = np.linspace(0, args.frames - 1, min(args.grid_frames, args.frames)).astype(int)
+    pool_c, _ = dataset("c", truth, mics, args.seed, args.mic_error)
+    t0 = time.perf_counter()
+    grid = grid_vote(mics, pool_c, frames, threshold("c", args.mic_error))
+    grid_time = (time.perf_counter() - t0) / len(frames)
+    grid_pct = within(grid, truth[frames])
+
+    lines = [
+        f"{args.frames} frames per dataset, seed {args.seed}, lambda = {args.lam:g}, (d) microphone error "
+        f"{100 * args.mic_error:.0f} cm per coordinate (sensors refined when smoothing (d)).",
+        "",
+        "| method | (a) | (b) | (c) | (d) | (a) smoothed | (b) smoothed | (c) smoothed | (d) smoothed |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, _ in METHODS:
+        raw = [f"{results[d][label][0]:.1f}" for d in "abcd"]
+        smo = [f"{results[d][label][1]:.1f}" for d in "abcd"]
+        lines.append(f"| {label} | " + " | ".join(raw + smo) + " |")
+    lines.append(f"| grid vote + scipy least_squares (numpy baseline, {len(frames)} frames of (c)) | | | {grid_pct:.1f} | | | | | |")
+    lines.append("")
+    lines.append(f"RANSAC time per frame on (c), all threads: {1e3 * timing[('c', 'ransac')] / args.frames:.2f} ms; "
+                 f"grid-vote baseline: {1e3 * grid_time:.1f} ms.")
+    text = "\n".join(lines)
+    print(text)
+    (args.out / "table.md").write_text(text + "\n")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=True)
+    width = 0.11
+    for ax, col, title in [(axes[0], 0, "without smoothing"), (axes[1], 1, "with smoothing")]:
+        for m, (label, _) in enumerate(METHODS):
+            vals = [results[d][label][col] for d in "abcd"]
+            ax.bar(np.arange(4) + (m - 3) * width, vals, width, label=label)
+        ax.set_xticks(range(4), ["(a)", "(b)", "(c)", "(d)"])
+        ax.set_title(title)
+        ax.set_ylim(0, 100)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("% of frames within 15 cm")
+    axes[1].legend(fontsize=7, loc="lower left")
+    fig.suptitle("hyperfix on paper-000-shaped data (cf. Fig. 3)")
+    fig.tight_layout()
+    fig.savefig(args.out / "fig3.png", dpi=120)
+    print(f"wrote {args.out / 'fig3.png'}")
+    return {"results": results, "grid": grid_pct}
+
+
+if __name__ == "__main__":
+    main()
