@@ -31,6 +31,9 @@ use crate::refine::{lm, Accumulator, LeastSquaresProblem, LmOptions, Loss};
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SymmetricEigen, Vector3};
 use std::str::FromStr;
 
+/// A geometric fit whose baseline exceeds this many times the largest TDOA on its axis has run
+/// away (far-field TDOAs satisfy `|x| <= d1`, `|y| <= d2`, reached by sources along a baseline).
+pub const RUNAWAY: f64 = 3.0;
 /// Smallest `sin α` of a triangle that is not reported collinear (about 0.6°).
 pub const MIN_SIN_ALPHA: f64 = 1e-2;
 /// Largest condition number of the regression design before the directions count as too
@@ -540,9 +543,13 @@ pub fn fit_ellipse(points: &[[f64; 2]], opts: &EllipseOptions) -> Result<Triangl
         .iter()
         .map(|p| [p[0] / scale, p[1] / scale])
         .collect();
+    // The geometric fit starts from the constrained fit (reference §7.2 c), which is an ellipse
+    // whenever one exists and less biased than the regression at high noise.
     let first = match method {
-        EllipseMethod::Direct => design_ok(&pts).and_then(|_| direct(&pts)),
-        _ => algebraic(&pts),
+        EllipseMethod::Direct | EllipseMethod::Geometric => {
+            design_ok(&pts).and_then(|_| direct(&pts))
+        }
+        EllipseMethod::Algebraic => algebraic(&pts),
     };
     let fit = match first {
         Ok(q) => triangle_from_conic(q, 1.0, &pts, opts, method),
@@ -550,13 +557,13 @@ pub fn fit_ellipse(points: &[[f64; 2]], opts: &EllipseOptions) -> Result<Triangl
     };
     let mut fit = match method {
         EllipseMethod::Geometric => {
-            // Start from the algebraic fit; when that is no ellipse, from the constrained one.
+            // Start from the constrained fit; when that fails, from the regression.
             let start = if fit.status.is_ok() {
                 fit
             } else if fit.status == Status::Degenerate {
                 return Ok(rescale(fit, scale, points));
             } else {
-                match direct(&pts) {
+                match algebraic(&pts) {
                     Ok(q) => {
                         let f = triangle_from_conic(q, 1.0, &pts, opts, method);
                         if !f.status.is_ok() {
@@ -607,7 +614,17 @@ pub fn fit_ellipse(points: &[[f64; 2]], opts: &EllipseOptions) -> Result<Triangl
                             n_points: n,
                             method,
                         };
-                        if alpha.sin() < opts.min_sin_alpha {
+                        let max_x = pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()));
+                        let max_y = pts.iter().fold(0.0f64, |m, p| m.max(p[1].abs()));
+                        if d1 > RUNAWAY * max_x || d2 > RUNAWAY * max_y {
+                            f = TriangleFit::failed(
+                                Status::NoConvergence,
+                                "geometric fit ran away (points on a small arc of a huge ellipse)",
+                                conic,
+                                n,
+                                method,
+                            );
+                        } else if alpha.sin() < opts.min_sin_alpha {
                             f = TriangleFit::failed(
                                 Status::Degenerate,
                                 "collinear receivers (sin α ≈ 0)",
