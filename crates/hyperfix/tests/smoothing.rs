@@ -109,6 +109,7 @@ fn refining_sensors_repairs_perturbed_microphones() {
             lambda: 1e3,
             refine_sensors: true,
             max_iterations: 100,
+            min_start_inliers: None,
         },
     )
     .unwrap();
