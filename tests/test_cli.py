@@ -372,7 +372,7 @@ def test_demo_prints_the_table_and_writes_the_plot(cli, tmp_path: Path) -> None:
         parts = line.split()
         if parts and parts[0] in hyperfix.METHODS:
             rows[parts[0]] = [float(v) for v in parts[1:]]
-    assert set(rows) == set(hyperfix.METHODS)
+    assert set(rows) == set(hyperfix.CLASSICAL_METHODS)
     for method, (ok, median_cm, p95_cm, within, ratio, fps) in rows.items():
         assert ok == 60 and within == 100.0 and median_cm < p95_cm < 5.0 and fps > 0, method
         assert ratio >= 0.85, method  # no estimator beats the CRB by much

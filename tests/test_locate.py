@@ -31,7 +31,11 @@ def test_public_api_is_exported() -> None:
     assert issubclass(hyperfix.InputError, ValueError)
     assert hyperfix.InputError is hyperfix._core.InputError
     assert hyperfix.__version__ == hyperfix._core.__version__
-    assert set(hyperfix.METHODS) == {"spherical", "srls", "chan-ho", "plane", "minimal", "ml"}
+    assert set(hyperfix.CLASSICAL_METHODS) == {"spherical", "srls", "chan-ho", "plane", "minimal", "ml"}
+    robust = {"ransac", "chan-ho-best", "velasco", "l2-random", "l1-random", "tl1-random", "tl1-multistart"}
+    assert set(hyperfix.METHODS) == set(hyperfix.CLASSICAL_METHODS) | robust
+    assert set(hyperfix.BASELINE_METHODS) | {"ransac"} == robust
+    assert set(hyperfix.POOL_METHODS) <= robust
 
 
 @pytest.mark.parametrize("dim", [2, 3])

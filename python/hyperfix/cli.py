@@ -1,9 +1,14 @@
-"""The ``hyperfix`` command line: locate, crb, eval, simulate, demo, bench.
+"""The ``hyperfix`` command line: locate, smooth, crb, eval, simulate, demo, bench.
 
 Every subcommand reads its inputs completely before writing anything, and writes atomically, so a
-failed command leaves no output file behind. Malformed input (:class:`hyperfix.InputError`) and
-unreadable files (``OSError``) print ``hyperfix: error: <message>`` to stderr and exit with 2, like
-argparse usage errors.
+failed command leaves no output file behind (a command with several outputs removes the ones it
+created when a later one fails). Malformed input (:class:`hyperfix.InputError`) and unreadable
+files (``OSError``) print ``hyperfix: error: <message>`` to stderr and exit with 2, like argparse
+usage errors.
+
+``--max-iterations`` of ``hyperfix locate`` is the RANSAC iteration limit for ``--method ransac``
+(default 5000) and the Levenberg-Marquardt iteration limit for every other method (default 100);
+the smoother's own LM limit is ``--smooth-iterations``.
 """
 
 from __future__ import annotations
@@ -15,18 +20,39 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from hyperfix._core import SPEED_OF_SOUND_DEFAULT, InputError
-from hyperfix.locate import FORMULATIONS, LOSS_ALIASES, LOSSES, METHODS, NOISE_MODELS, speed_of_sound
+from hyperfix.locate import (
+    FORMULATIONS,
+    LOSS_ALIASES,
+    LOSSES,
+    MAX_SEED,
+    METHODS,
+    NOISE_MODELS,
+    SAMPLINGS,
+    speed_of_sound,
+)
 
 __all__ = ["main"]
 
 #: Exit code of bad input and usage errors.
 EXIT_INPUT = 2
+#: Defaults of ``hyperfix locate``'s iteration options (see the module docstring).
+LM_ITERATIONS_DEFAULT = 100
+RANSAC_ITERATIONS_DEFAULT = 5000
+RANSAC_MIN_ITERATIONS_DEFAULT = 20
+SMOOTH_ITERATIONS_DEFAULT = 50
+#: Defaults of the robust options (those of :func:`hyperfix.locate` / :func:`hyperfix.smooth`).
+THRESHOLD_DEFAULT = 0.05
+LAMBDA_DEFAULT = 1e3
+#: Defaults of ``hyperfix simulate`` without ``--dataset``.
+SIM_SIGMA_DEFAULT = 0.01
+SIM_FRAME_RATE_DEFAULT = 10.0
 
 
 def _speed_of_sound(args: argparse.Namespace) -> float:
@@ -53,17 +79,129 @@ def _fmt(v: float, unit: str = " m") -> str:
     return "n/a" if not math.isfinite(v) else f"{v:.6g}{unit}"
 
 
+def _check(option: str, value: Any, ok: Callable[[Any], bool], reason: str) -> None:
+    """InputError ``"<option> <value>: <reason>"`` unless ``value`` is None or ``ok(value)``."""
+    if value is not None and not ok(value):
+        raise InputError(f"{option} {value}: {reason}")
+
+
+def _positive(v: float) -> bool:
+    return math.isfinite(v) and v > 0
+
+
+def _write_outputs(writes: Sequence[tuple[Path, Callable[[Path], None]]]) -> None:
+    """Write several outputs (each atomically); if one fails, remove those this call created.
+
+    Raises
+    ------
+    InputError
+        When two outputs are the same file.
+    """
+    targets = [Path(t) for t, _ in writes]
+    if len({os.path.abspath(t) for t in targets}) != len(targets):
+        names = ", ".join(str(t) for t in targets)
+        raise InputError(f"the output files must be different ({names})")
+    existed = [t.exists() for t in targets]
+    try:
+        for t, write in writes:
+            write(t)
+    except BaseException:
+        for t, e in zip(targets, existed):
+            if not e and t.exists():
+                t.unlink()
+        raise
+
+
 # ----------------------------------------------------------------------------------------------
 # Subcommands.
 # ----------------------------------------------------------------------------------------------
 
 
+def _locate_iterations(args: argparse.Namespace) -> dict[str, int]:
+    """``--max-iterations`` / ``--min-iterations`` as the API's keywords (see the module doc)."""
+    ransac = args.method == "ransac"
+    what = "RANSAC iterations" if ransac else "Levenberg-Marquardt iterations"
+    _check(
+        "--max-iterations",
+        args.max_iterations,
+        lambda v: v >= 1,
+        f"must be >= 1 (max_iterations: the limit of {what})",
+    )
+    _check("--min-iterations", args.min_iterations, lambda v: v >= 0, "must be >= 0")
+    if not ransac:
+        if args.min_iterations is not None:
+            raise InputError(f"--min-iterations applies to --method ransac only (got --method {args.method})")
+        lm = LM_ITERATIONS_DEFAULT if args.max_iterations is None else args.max_iterations
+        return {"max_iterations": lm}
+    hi = RANSAC_ITERATIONS_DEFAULT if args.max_iterations is None else args.max_iterations
+    lo = min(RANSAC_MIN_ITERATIONS_DEFAULT, hi) if args.min_iterations is None else args.min_iterations
+    if lo > hi:
+        raise InputError(f"--min-iterations {lo}: must be <= --max-iterations {hi}")
+    return {"ransac_max_iterations": hi, "min_iterations": lo}
+
+
+def _check_robust_options(args: argparse.Namespace) -> None:
+    """The robust options' values, with messages that name the option (exit 2)."""
+    _check("--threshold", args.threshold, _positive, "must be finite and > 0 metres")
+    _check("--confidence", args.confidence, lambda v: 0.0 < v < 1.0, "must be in (0, 1)")
+    _check("--min-inliers", args.min_inliers, lambda v: v >= 1, "must be >= 1")
+    _check("--seed", args.seed, lambda v: 0 <= v <= MAX_SEED, f"must be in [0, {MAX_SEED}]")
+    _check("--velasco-outliers", args.velasco_outliers, lambda v: v >= 0, "must be >= 0")
+    _check("--truncation", args.truncation, _positive, "must be finite and > 0 metres")
+
+
+def _check_smooth_options(args: argparse.Namespace, needs: str | None) -> None:
+    """``--lambda`` / ``--smooth-iterations`` values; with ``needs``, the smoothing options are
+    errors unless that option (``--smooth``) was given."""
+    if needs is not None and not args.smooth:
+        for option, given in (
+            ("--lambda", args.lam is not None),
+            ("--refine-sensors", args.refine_sensors),
+            ("--sensors-out", args.sensors_out is not None),
+            ("--smooth-iterations", args.smooth_iterations is not None),
+            ("--min-start-inliers", args.min_start_inliers is not None),
+        ):
+            if given:
+                raise InputError(f"{option} needs {needs}")
+    _check("--lambda", args.lam, lambda v: math.isfinite(v) and v >= 0, "must be finite and >= 0")
+    _check("--smooth-iterations", args.smooth_iterations, lambda v: v >= 1, "must be >= 1")
+    _check("--min-start-inliers", args.min_start_inliers, lambda v: v >= 0, "must be >= 0")
+
+
+def _smooth_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    return {
+        "lam": LAMBDA_DEFAULT if args.lam is None else args.lam,
+        "threshold": args.threshold,
+        "refine_sensors": args.refine_sensors,
+        "max_iterations": SMOOTH_ITERATIONS_DEFAULT
+        if args.smooth_iterations is None
+        else args.smooth_iterations,
+        "min_start_inliers": args.min_start_inliers,
+        "threads": args.threads,
+    }
+
+
+def _smooth_summary(sm: Any) -> str:
+    gaps = int(np.count_nonzero(~sm.had_start))
+    conv = "converged" if sm.converged else "not converged"
+    return (
+        f"smoothed {len(sm)} frames ({gaps} without a start got a position from the path): cost "
+        f"{sm.initial_cost:.6g} -> {sm.cost:.6g} m^2, {sm.iterations} iterations, {conv}"
+        + (", sensors refined" if sm.refine_sensors else "")
+    )
+
+
 def cmd_locate(args: argparse.Namespace) -> int:
-    """``hyperfix locate``: estimates of every frame of a TDOA file."""
-    from hyperfix.io import read_sensors, read_tdoa, write_estimates
-    from hyperfix.locate import locate
+    """``hyperfix locate``: estimates of every frame of a TDOA file (then, with ``--smooth``,
+    the smoothed path)."""
+    from hyperfix.io import read_sensors, read_tdoa, write_estimates, write_sensors
+    from hyperfix.locate import locate, smooth
+    from hyperfix.results import EstimateTable, LocateResult
 
     c = _speed_of_sound(args)
+    _check_robust_options(args)
+    _check_smooth_options(args, "--smooth")
+    iterations = _locate_iterations(args)
     sensors = read_sensors(args.sensors)
     tdoa = read_tdoa(args.tdoa, sensors, speed_of_sound=c, sign=args.sign)
     t0 = time.perf_counter()
@@ -77,16 +215,78 @@ def cmd_locate(args: argparse.Namespace) -> int:
         noise=args.noise,
         sigma=args.sigma,
         formulation=args.formulation,
-        max_iterations=args.max_iterations,
         threads=args.threads,
+        threshold=args.threshold,
+        confidence=args.confidence,
+        min_inliers=args.min_inliers,
+        sampling=args.sampling,
+        seed=args.seed,
+        velasco_outliers=args.velasco_outliers,
+        truncation=args.truncation,
+        **iterations,
     )
     dt = time.perf_counter() - t0
-    write_estimates(args.out, res)
     n_ok = int(res.ok.sum())
-    print(
-        f"located {len(res)} frames with {args.method}: {n_ok} ok, {len(res) - n_ok} failed "
-        f"({dt:.3f} s) -> {args.out}"
-    )
+    lines = [
+        (
+            f"located {len(res)} frames with {args.method}: {n_ok} ok, {len(res) - n_ok} failed "
+            f"({dt:.3f} s) -> {args.out}"
+        )
+    ]
+    table: LocateResult | EstimateTable = res
+    out_sensors = sensors
+    if args.smooth and n_ok == 0:
+        print("hyperfix: warning: no frame was located, nothing to smooth", file=sys.stderr)
+    elif args.smooth:
+        t0 = time.perf_counter()
+        sm = smooth(sensors, tdoa, res, **_smooth_kwargs(args))
+        table = sm.to_estimates()
+        out_sensors = sm.sensors
+        lines.append(_smooth_summary(sm) + f" ({time.perf_counter() - t0:.3f} s)")
+    writes: list[tuple[Path, Callable[[Path], None]]] = [
+        (Path(args.out), lambda p: write_estimates(p, table))
+    ]
+    if args.sensors_out is not None:
+        writes.append((Path(args.sensors_out), lambda p: write_sensors(p, out_sensors)))
+        lines.append(f"wrote the sensors -> {args.sensors_out}")
+    _write_outputs(writes)
+    print("\n".join(lines))
+    return 0
+
+
+def cmd_smooth(args: argparse.Namespace) -> int:
+    """``hyperfix smooth``: the smoothed path of an estimates file over a TDOA file."""
+    from hyperfix.io import read_estimates, read_sensors, read_tdoa, write_estimates, write_sensors
+    from hyperfix.locate import smooth
+
+    c = _speed_of_sound(args)
+    _check("--threshold", args.threshold, _positive, "must be finite and > 0 metres")
+    _check_smooth_options(args, None)
+    sensors = read_sensors(args.sensors)
+    tdoa = read_tdoa(args.tdoa, sensors, speed_of_sound=c, sign=args.sign)
+    init = read_estimates(args.init)
+    if init.dimension != sensors.dimension:
+        raise InputError(
+            f"{args.init} is {init.dimension}-D but the sensors in {args.sensors} are "
+            f"{sensors.dimension}-D: 2-D and 3-D mixed"
+        )
+    covered = np.isin(tdoa.labels, init.frame[init.ok])
+    if not covered.any():
+        raise InputError(f"{args.init}: no frame of {args.tdoa} has a position to start from")
+    t0 = time.perf_counter()
+    sm = smooth(sensors, tdoa, init, **_smooth_kwargs(args))
+    dt = time.perf_counter() - t0
+    table = sm.to_estimates()
+    writes: list[tuple[Path, Callable[[Path], None]]] = [
+        (Path(args.out), lambda p: write_estimates(p, table))
+    ]
+    if args.sensors_out is not None:
+        writes.append((Path(args.sensors_out), lambda p: write_sensors(p, sm.sensors)))
+    _write_outputs(writes)
+    times = "the time column" if tdoa.time is not None else "the frame labels"
+    print(f"{_smooth_summary(sm)} ({dt:.3f} s; frame times from {times}) -> {args.out}")
+    if args.sensors_out is not None:
+        print(f"wrote the sensors -> {args.sensors_out}")
     return 0
 
 
@@ -161,44 +361,87 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
-    """``hyperfix simulate``: S.csv, M.csv and T.csv of a seeded scene."""
-    from hyperfix.simulate import simulate, write_scene
+def _simulate_scene(args: argparse.Namespace, c: float) -> Any:
+    """The scene of ``hyperfix simulate``: a classical scene, or a paper-000 pool (``--dataset``)."""
+    from hyperfix.simulate import simulate, simulate_pool
 
-    c = _speed_of_sound(args)
-    scene = simulate(
-        layout=args.layout,
-        dim=args.dim,
-        n_sensors=args.n_sensors,
+    if args.dataset is None:
+        for option, given in (("--mic-error", args.mic_error), ("--sensors-est-out", args.sensors_est_out)):
+            if given is not None:
+                raise InputError(f"{option} needs --dataset d")
+        return simulate(
+            layout="room12" if args.layout is None else args.layout,
+            dim=3 if args.dim is None else args.dim,
+            n_sensors=args.n_sensors,
+            frames=args.frames,
+            sigma=SIM_SIGMA_DEFAULT if args.sigma is None else args.sigma,
+            noise="pairs" if args.noise is None else args.noise,
+            missing=0.0 if args.missing is None else args.missing,
+            outliers=0.0 if args.outliers is None else args.outliers,
+            hypotheses=1 if args.hypotheses is None else args.hypotheses,
+            frame_rate=SIM_FRAME_RATE_DEFAULT if args.frame_rate is None else args.frame_rate,
+            seed=args.seed,
+        )
+    if args.layout not in (None, "room12") or args.dim not in (None, 3) or args.n_sensors is not None:
+        raise InputError("--dataset uses the 12-microphone room in 3-D (no --layout, --dim, --n-sensors)")
+    if args.noise not in (None, "pairs"):
+        raise InputError(f"--noise {args.noise}: --dataset has independent noise per pair")
+    if args.dataset != "d":
+        for option, given in (("--mic-error", args.mic_error), ("--sensors-est-out", args.sensors_est_out)):
+            if given is not None:
+                raise InputError(f"{option} needs --dataset d (got --dataset {args.dataset})")
+    _check(
+        "--mic-error", args.mic_error, lambda v: math.isfinite(v) and v >= 0, "must be finite and >= 0 metres"
+    )
+    _check("--fs", args.fs, _positive, "must be finite and > 0 Hz")
+    return simulate_pool(
+        dataset=args.dataset,
         frames=args.frames,
-        sigma=args.sigma,
-        noise=args.noise,
-        missing=args.missing,
-        outliers=args.outliers,
-        hypotheses=args.hypotheses,
         frame_rate=args.frame_rate,
         seed=args.seed,
+        mic_error=args.mic_error,
+        sigma=args.sigma,
+        hypotheses=args.hypotheses,
+        missing=args.missing,
+        outliers=args.outliers,
+        fs=args.fs,
+        speed_of_sound=c,
     )
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``hyperfix simulate``: S.csv, M.csv and T.csv of a seeded scene (and S_est.csv for
+    ``--dataset d``)."""
+    from hyperfix.io import write_sensors, write_tdoa, write_truth
+
+    c = _speed_of_sound(args)
+    scene = _simulate_scene(args, c)
     out_dir = Path(args.out_dir)
-    targets = [
-        Path(p) if p is not None else out_dir / default
-        for p, default in ((args.sensors_out, "S.csv"), (args.tdoa_out, "M.csv"), (args.truth_out, "T.csv"))
-    ]
-    if len({os.path.abspath(t) for t in targets}) != 3:
-        raise InputError("simulate: --sensors-out, --tdoa-out and --truth-out must be different files")
-    needs_dir = [t.parent for t in targets if t.parent == out_dir]
-    if needs_dir:
+    named = [(args.sensors_out, "S.csv"), (args.tdoa_out, "M.csv"), (args.truth_out, "T.csv")]
+    if scene.sensors_est is not None:
+        named.append((args.sensors_est_out, "S_est.csv"))
+    targets = [Path(p) if p is not None else out_dir / default for p, default in named]
+    if len({os.path.abspath(t) for t in targets}) != len(targets):
+        raise InputError(
+            "simulate: --sensors-out, --tdoa-out, --truth-out (and --sensors-est-out) must be different files"
+        )
+    if any(t.parent == out_dir for t in targets):
         out_dir.mkdir(parents=True, exist_ok=True)
-    existed = [t.exists() for t in targets]
-    try:
-        write_scene(scene, *targets, units=args.units, speed_of_sound=c)
-    except BaseException:
-        for t, e in zip(targets, existed):
-            if not e and t.exists():
-                t.unlink()
-        raise
+    writes: list[tuple[Path, Callable[[Path], None]]] = [
+        (targets[0], lambda p: write_sensors(p, scene.sensors)),
+        (
+            targets[1],
+            lambda p: write_tdoa(p, scene.tdoa, scene.sensors, units=args.units, speed_of_sound=c),
+        ),
+        (targets[2], lambda p: write_truth(p, scene.truth)),
+    ]
+    if scene.sensors_est is not None:
+        writes.append((targets[3], lambda p: write_sensors(p, scene.sensors_est)))
+    _write_outputs(writes)
     print(f"simulated {scene!r}")
     print("wrote " + ", ".join(str(t) for t in targets))
+    if scene.sensors_est is not None:
+        print(f"give {targets[3]} (perturbed sensors) to the locator; {targets[0]} holds the true ones")
     return 0
 
 
@@ -258,6 +501,63 @@ def _add_speed(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_sign(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--sign",
+        choices=("i-minus-j", "j-minus-i"),
+        default="i-minus-j",
+        help="sign convention of the file: i-minus-j (tau = t_i - t_j, hyperfix's) or "
+        "j-minus-i (tau = t_j - t_i, negated on reading)",
+    )
+
+
+def _add_threshold(p: Any, what: str) -> None:
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=THRESHOLD_DEFAULT,
+        metavar="METRES",
+        help=f"{what} (default {THRESHOLD_DEFAULT:g})",
+    )
+
+
+def _add_smooth_options(p: Any) -> None:
+    p.add_argument(
+        "--lambda",
+        dest="lam",
+        type=float,
+        default=None,
+        metavar="L",
+        help=f"weight of the second-difference prior, >= 0 (default {LAMBDA_DEFAULT:g})",
+    )
+    p.add_argument(
+        "--refine-sensors",
+        action="store_true",
+        help="refine the sensor positions too (gauge fixed on three sensors)",
+    )
+    p.add_argument(
+        "--smooth-iterations",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"Levenberg-Marquardt iteration limit of the smoother (default {SMOOTH_ITERATIONS_DEFAULT})",
+    )
+    p.add_argument(
+        "--min-start-inliers",
+        type=int,
+        default=None,
+        metavar="K",
+        help="trust a frame's start only when K pairs agree with it within --threshold, else "
+        "interpolate it from trusted neighbours (default max(D + 2, 15 %% of the pairs); 0 trusts all)",
+    )
+    p.add_argument(
+        "--sensors-out",
+        default=None,
+        metavar="S2.csv",
+        help="write the (refined) sensors as id,x,y[,z] with the input ids",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``hyperfix`` command."""
     parser = argparse.ArgumentParser(
@@ -270,13 +570,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "locate",
-        help="locate the source of every frame of a TDOA file",
+        help="locate the source of every frame of a TDOA file (or pool)",
         description="Writes frame,x,y[,z],status,cost,n_inliers,sx,sy[,sz]: one row per "
-        "input frame; failed frames have empty coordinates and their status.",
+        "input frame; failed frames have empty coordinates and their status. n_inliers is the "
+        "inlier count of the pool methods (ransac, l2-random, l1-random, tl1-random, "
+        "tl1-multistart) and the measurements used otherwise. --max-iterations is the RANSAC "
+        "iteration limit for ransac (default 5000) and the Levenberg-Marquardt limit for every "
+        "other method (default 100). With --smooth the frames are then smoothed together "
+        "(paper 000 eq. 14), frames without a position get one from the path, and the file holds "
+        "frame,x,y[,z],status,cost,n_inliers of the smoothed path.",
     )
     p.add_argument("--sensors", required=True, metavar="S.csv", help="sensors: id,x,y[,z]")
-    p.add_argument("--tdoa", required=True, metavar="M.csv", help="TDOAs: frame,i,j,z|tau[,score][,time]")
-    p.add_argument("--method", choices=METHODS, default="ml", help="estimator (default ml)")
+    p.add_argument(
+        "--tdoa",
+        required=True,
+        metavar="M.csv",
+        help="TDOAs: frame,i,j,z|tau[,score][,time]; rows sharing (frame, i, j) are competing "
+        "hypotheses (a pool)",
+    )
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="ml",
+        help="estimator (default ml): classical spherical, srls, chan-ho, plane, minimal, ml use "
+        "the best-score row per pair; ransac (paper 000's method) and the baselines chan-ho-best, "
+        "velasco, l2-random, l1-random, tl1-random, tl1-multistart work on pools",
+    )
     p.add_argument(
         "--loss",
         choices=list(LOSSES) + list(LOSS_ALIASES),
@@ -291,13 +610,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="loss scale in metres (needed by huber, cauchy, tl2, tl1)",
     )
     _add_speed(p)
-    p.add_argument(
-        "--sign",
-        choices=("i-minus-j", "j-minus-i"),
-        default="i-minus-j",
-        help="sign convention of the file: i-minus-j (tau = t_i - t_j, hyperfix's) or "
-        "j-minus-i (tau = t_j - t_i, negated on reading)",
-    )
+    _add_sign(p)
     p.add_argument("--reference", default=None, metavar="ID", help="reference sensor id")
     p.add_argument("--noise", choices=NOISE_MODELS, default="pairs", help="noise model (default pairs)")
     p.add_argument(
@@ -310,12 +623,97 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--formulation", choices=FORMULATIONS, default="pairs", help="ML objective (default pairs)"
     )
-    p.add_argument("--max-iterations", type=int, default=100, metavar="K", help="LM iteration limit")
+    p.add_argument(
+        "--max-iterations",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"ransac: RANSAC iteration limit (default {RANSAC_ITERATIONS_DEFAULT}); other methods: "
+        f"Levenberg-Marquardt iteration limit (default {LM_ITERATIONS_DEFAULT})",
+    )
     p.add_argument(
         "--threads", type=int, default=None, metavar="N", help="worker threads (default: all cores)"
     )
+    g = p.add_argument_group("robust methods (ransac and the pool baselines)")
+    _add_threshold(g, "RANSAC inlier threshold |z - predicted| < T (and the smoother's truncation)")
+    g.add_argument(
+        "--confidence",
+        type=float,
+        default=0.99,
+        metavar="P",
+        help="RANSAC adaptive stopping confidence, in (0, 1) (default 0.99)",
+    )
+    g.add_argument(
+        "--min-iterations",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"RANSAC iterations before adaptive stopping (default "
+        f"min({RANSAC_MIN_ITERATIONS_DEFAULT}, --max-iterations))",
+    )
+    g.add_argument(
+        "--min-inliers",
+        type=int,
+        default=None,
+        metavar="K",
+        help="fewest inlier pairs of an ok RANSAC frame (default max(D + 2, 15 %% of the frame's pairs))",
+    )
+    g.add_argument(
+        "--sampling",
+        choices=SAMPLINGS,
+        default="auto",
+        help="RANSAC sampling: auto = PROSAC when the file has a score column (default), uniform, prosac",
+    )
+    g.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="seed of the randomised methods (default 0)"
+    )
+    g.add_argument(
+        "--velasco-outliers",
+        type=int,
+        default=5,
+        metavar="K",
+        help="outlying pairs the velasco baseline assumes (default 5)",
+    )
+    g.add_argument(
+        "--truncation",
+        type=float,
+        default=0.2,
+        metavar="METRES",
+        help="truncation of the tl1 baselines' loss (default 0.2)",
+    )
+    g = p.add_argument_group("smoothing (paper 000 eq. 14)")
+    g.add_argument(
+        "--smooth",
+        action="store_true",
+        help="smooth the located frames together; frames without a position get one from the path",
+    )
+    _add_smooth_options(g)
     p.add_argument("--out", required=True, metavar="E.csv", help="estimates file to write")
     p.set_defaults(func=cmd_locate)
+
+    p = sub.add_parser(
+        "smooth",
+        help="smooth a located path over its TDOA pool (paper 000 eq. 14)",
+        description="Refines every frame's position at once: the robust pool cost (truncated L2 "
+        "at --threshold, at most one candidate per pair) plus lambda times the squared second "
+        "differences of the path, by sparse Levenberg-Marquardt. The init file is an estimates "
+        "file; its failed frames (empty coordinates) and frames it lacks are interpolated. Frame "
+        "times come from the TDOA file's time column, else from the frame labels. Writes "
+        "frame,x,y[,z],status,cost,n_inliers: status ok for every frame that got a position, "
+        "cost its truncated-L2 data cost, n_inliers its inlier pairs.",
+    )
+    p.add_argument("--sensors", required=True, metavar="S.csv", help="sensors: id,x,y[,z]")
+    p.add_argument("--tdoa", required=True, metavar="M.csv", help="TDOAs: frame,i,j,z|tau[,score][,time]")
+    p.add_argument("--init", required=True, metavar="E.csv", help="estimates file to start from")
+    _add_threshold(p, "truncation of the data term: larger residuals are outliers")
+    _add_smooth_options(p)
+    _add_speed(p)
+    _add_sign(p)
+    p.add_argument(
+        "--threads", type=int, default=None, metavar="N", help="worker threads (default: all cores)"
+    )
+    p.add_argument("--out", required=True, metavar="E2.csv", help="estimates file to write")
+    p.set_defaults(func=cmd_smooth)
 
     p = sub.add_parser("crb", help="Cramér-Rao bound at a source position")
     p.add_argument("--sensors", required=True, metavar="S.csv")
@@ -342,37 +740,81 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_eval)
 
-    p = sub.add_parser("simulate", help="write S.csv, M.csv and T.csv of a seeded scene")
+    p = sub.add_parser(
+        "simulate",
+        help="write S.csv, M.csv and T.csv of a seeded scene",
+        description="Without --dataset: a sensor layout, a moving source and noisy TDOAs of "
+        "every pair. With --dataset: a pool shaped like paper 000's dataset (a) one hypothesis, "
+        "sigma 2 samples; (b) as (a) with 20 %% missing and 20 %% outliers; (c) four hypotheses "
+        "per pair, sigma 5 samples, about 86 %% outliers, half of them wall echoes; (d) as (c), "
+        "plus S_est.csv: the microphone positions with errors of --mic-error, for the locator. "
+        "--sigma, --missing, --outliers and --hypotheses then override the dataset's values.",
+    )
+    p.add_argument(
+        "--dataset",
+        choices=("a", "b", "c", "d"),
+        default=None,
+        help="paper 000's dataset shape (12-microphone room, 96 kHz, smooth source path)",
+    )
     p.add_argument(
         "--layout",
         choices=("room12", "random"),
-        default="room12",
-        help="room12: 12 microphones in a 4.0 x 4.6 x 1.5 m room (3-D); random: uniform in it",
+        default=None,
+        help="room12: 12 microphones in a 4.0 x 4.6 x 1.5 m room (3-D, default); random: uniform in it",
     )
-    p.add_argument("--dim", type=int, choices=(2, 3), default=3)
-    p.add_argument("--n-sensors", type=int, default=12, metavar="N", help="sensors of the random layout")
+    p.add_argument("--dim", type=int, choices=(2, 3), default=None, help="dimension (default 3)")
+    p.add_argument(
+        "--n-sensors", type=int, default=None, metavar="N", help="sensors of the random layout (default 12)"
+    )
     p.add_argument("--frames", type=int, default=100, metavar="F")
     p.add_argument(
-        "--sigma", type=float, default=0.01, metavar="M", help="noise std in metres (default 0.01)"
+        "--sigma",
+        type=float,
+        default=None,
+        metavar="M",
+        help=f"noise std in metres (default {SIM_SIGMA_DEFAULT}; with --dataset the dataset's)",
     )
-    p.add_argument("--noise", choices=NOISE_MODELS, default="pairs")
-    p.add_argument("--missing", type=float, default=0.0, metavar="FRAC", help="fraction of pairs dropped")
+    p.add_argument("--noise", choices=NOISE_MODELS, default=None, help="noise model (default pairs)")
+    p.add_argument(
+        "--missing",
+        type=float,
+        default=None,
+        metavar="FRAC",
+        help="fraction of pairs dropped (default 0; with --dataset the dataset's)",
+    )
     p.add_argument(
         "--outliers",
         type=float,
-        default=0.0,
+        default=None,
         metavar="FRAC",
-        help="fraction of pairs replaced by uniform outliers",
+        help="fraction of pairs replaced by uniform outliers (with --dataset: of pairs whose "
+        "true TDOA is not among the candidates; default 0 or the dataset's)",
     )
     p.add_argument(
         "--hypotheses",
         type=int,
-        default=1,
+        default=None,
         metavar="K",
-        help="rows per pair; the extra ones are outliers, with a score column",
+        help="rows per pair; the extra ones are outliers, with a score column (default 1; with "
+        "--dataset the dataset's)",
     )
     p.add_argument(
-        "--frame-rate", type=float, default=10.0, metavar="HZ", help="frames per second (time column)"
+        "--mic-error",
+        type=float,
+        default=None,
+        metavar="METRES",
+        help="--dataset d: std of the microphone position errors per coordinate (default 0.04)",
+    )
+    p.add_argument(
+        "--fs", type=float, default=96_000.0, metavar="HZ", help="--dataset: sample rate of the noise (96000)"
+    )
+    p.add_argument(
+        "--frame-rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="frames per second, for the time column (default 10; with --dataset fs / 1000, "
+        "paper 000's hop of 1000 samples)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -383,6 +825,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sensors-out", default=None, metavar="PATH")
     p.add_argument("--tdoa-out", default=None, metavar="PATH")
     p.add_argument("--truth-out", default=None, metavar="PATH")
+    p.add_argument(
+        "--sensors-est-out", default=None, metavar="PATH", help="--dataset d: perturbed sensors (S_est.csv)"
+    )
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("demo", help="simulate the 12-microphone room and compare every method")
@@ -400,6 +845,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="run benches/bench_locate.py (arguments after -- are passed on)")
     p.add_argument("bench_args", nargs=argparse.REMAINDER)
     p.set_defaults(func=cmd_bench)
+
+    # Self-calibration (paper 004): ellipse, onsets, clocksync.
+    from hyperfix.cli_calibrate import register
+
+    register(sub)
     return parser
 
 

@@ -1,4 +1,4 @@
-"""``hyperfix demo``: the 12-microphone room, a moving source, every method, a table and a plot."""
+"""``hyperfix demo``: the 12-microphone room, a moving source, every classical method, a table and a plot."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from hyperfix import _core
 from hyperfix.io import write_estimates
-from hyperfix.locate import METHODS, locate
+from hyperfix.locate import CLASSICAL_METHODS, locate
 from hyperfix.results import LocateResult, SensorTable, TruthTable, as_float, evaluate
 from hyperfix.simulate import ROOM_SIZE, simulate, write_scene
 
@@ -106,7 +106,7 @@ def run_demo(
     Returns
     -------
     list of DemoRow
-        One row per method, in :data:`hyperfix.METHODS` order.
+        One row per classical method, in :data:`hyperfix.CLASSICAL_METHODS` order.
     """
     out = stream if stream is not None else sys.stdout
     d = Path(out_dir)
@@ -125,7 +125,7 @@ def run_demo(
     )
     rows: list[DemoRow] = []
     paths: dict[str, np.ndarray] = {}
-    for method in METHODS:
+    for method in CLASSICAL_METHODS:
         t0 = time.perf_counter()
         res = locate(scene.sensors, scene.tdoa, method=method, noise=noise, threads=threads)
         dt = time.perf_counter() - t0

@@ -5,6 +5,13 @@ options against closed sets, and makes exactly one call into the Rust core, whic
 in parallel with the GIL released. Malformed input raises :class:`hyperfix.InputError`; a valid
 frame that cannot be solved gets a status instead (see :data:`STATUS_NAMES`).
 
+Two families of methods (paper 000): the classical estimators of :data:`CLASSICAL_METHODS` see
+one measurement per pair (the best-scoring hypothesis), while the pool methods of
+:data:`POOL_METHODS` (RANSAC and the random-start baselines) see every row of a frame, several
+rows of one pair being competing hypotheses of which at most one is an inlier. :func:`smooth`
+then refines a whole path at once (paper 000 eq. 14), which also gives positions to the frames
+that the per-frame methods could not locate.
+
 Sign convention: a measurement ``(i, j, z)`` means ``z = ||r_i - s|| - ||r_j - s||`` (m), i.e.
 ``z = c (t_i - t_j)``; ``(i, j, z)`` and ``(j, i, -z)`` are the same measurement.
 """
@@ -21,9 +28,12 @@ from hyperfix._core import InputError
 from hyperfix.results import (
     AveragedTdoa,
     Estimate,
+    EstimateTable,
     LocateResult,
     SensorTable,
+    SmoothResult,
     TdoaTable,
+    _frozen,
     as_choice,
     as_float,
     as_float_array,
@@ -32,21 +42,41 @@ from hyperfix.results import (
 )
 
 __all__ = [
+    "BASELINE_METHODS",
+    "CLASSICAL_METHODS",
     "FORMULATIONS",
     "LOSSES",
     "LOSSES_WITH_SCALE",
     "METHODS",
     "NOISE_MODELS",
+    "POOL_METHODS",
+    "SAMPLINGS",
     "STATUS_NAMES",
     "average_tdoa",
     "locate",
     "locate_frame",
     "minimal_reference",
+    "smooth",
     "speed_of_sound",
 ]
 
 #: Localisation methods, in the order of the docs.
 METHODS: tuple[str, ...] = tuple(_core.METHODS)
+#: The Foundation's estimators: one measurement per pair (the best-scoring hypothesis).
+CLASSICAL_METHODS: tuple[str, ...] = ("spherical", "srls", "chan-ho", "plane", "minimal", "ml")
+#: Methods that use every row of a frame's pool (several hypotheses per pair) and report inliers.
+POOL_METHODS: tuple[str, ...] = ("ransac", "l2-random", "l1-random", "tl1-random", "tl1-multistart")
+#: Paper 000's comparison methods (i)-(vi); method (vii), ours, is ``"ransac"``.
+BASELINE_METHODS: tuple[str, ...] = (
+    "chan-ho-best",
+    "velasco",
+    "l2-random",
+    "l1-random",
+    "tl1-random",
+    "tl1-multistart",
+)
+#: RANSAC sampling: PROSAC when the table has scores (``auto``), uniform, or PROSAC.
+SAMPLINGS: tuple[str, ...] = ("auto", "uniform", "prosac")
 #: Losses of the ML method (``truncated-l2`` / ``truncated-l1`` are accepted aliases of tl2 / tl1).
 LOSSES: tuple[str, ...] = tuple(_core.LOSSES)
 #: Losses that need ``loss_scale`` (metres).
@@ -60,6 +90,10 @@ FORMULATIONS: tuple[str, ...] = ("pairs", "reference")
 STATUS_NAMES: tuple[str, ...] = tuple(_core.STATUS_NAMES)
 #: Most worker threads a call may ask for.
 MAX_THREADS = 1024
+#: Largest RANSAC seed (the core's seeds are unsigned 64-bit).
+MAX_SEED = 2**64 - 1
+#: Largest iteration counts and sample sizes passed to the core.
+MAX_COUNT = 2**31
 
 
 def _sensor_positions(sensors: SensorTable | npt.ArrayLike) -> np.ndarray:
@@ -84,6 +118,44 @@ def _reference_index(sensors: SensorTable | npt.ArrayLike, reference: int | str 
     return r
 
 
+def _threads(threads: Any) -> int | None:
+    return None if threads is None else as_int("threads", threads, minimum=1, maximum=MAX_THREADS)
+
+
+def _robust_options(
+    threshold: Any,
+    confidence: Any,
+    min_iterations: Any,
+    ransac_max_iterations: Any,
+    min_inliers: Any,
+    sampling: Any,
+    seed: Any,
+    velasco_outliers: Any,
+    truncation: Any,
+) -> dict[str, Any]:
+    """The RANSAC / baseline keyword options, validated (every one is passed to the core)."""
+    conf = as_float("confidence", confidence)
+    if not 0.0 < conf < 1.0:
+        raise InputError(f"confidence = {conf}: must be in (0, 1)")
+    lo = as_int("min_iterations", min_iterations, minimum=0, maximum=MAX_COUNT)
+    hi = as_int("ransac_max_iterations", ransac_max_iterations, minimum=1, maximum=MAX_COUNT)
+    if lo > hi:
+        raise InputError(f"min_iterations = {lo}: must be <= ransac_max_iterations = {hi}")
+    return {
+        "threshold": as_float("threshold", threshold, positive=True),
+        "confidence": conf,
+        "min_iterations": lo,
+        "ransac_max_iterations": hi,
+        "min_inliers": None
+        if min_inliers is None
+        else as_int("min_inliers", min_inliers, minimum=1, maximum=MAX_COUNT),
+        "sampling": as_choice("sampling", sampling, SAMPLINGS),
+        "seed": as_int("seed", seed, minimum=0, maximum=MAX_SEED),
+        "velasco_outliers": as_int("velasco_outliers", velasco_outliers, minimum=0, maximum=MAX_COUNT),
+        "truncation": as_float("truncation", truncation, positive=True),
+    }
+
+
 def _options(
     method: Any,
     loss: Any,
@@ -106,9 +178,19 @@ def _options(
         "noise": as_choice("noise model", noise, NOISE_MODELS),
         "sigma": None if sigma is None else as_float("sigma", sigma, positive=True),
         "formulation": as_choice("formulation", formulation, FORMULATIONS),
-        "max_iterations": as_int("max_iterations", max_iterations, minimum=1, maximum=2**31),
-        "threads": None if threads is None else as_int("threads", threads, minimum=1, maximum=MAX_THREADS),
+        "max_iterations": as_int("max_iterations", max_iterations, minimum=1, maximum=MAX_COUNT),
+        "threads": _threads(threads),
     }
+
+
+def _check_indices(frames: TdoaTable, n: int) -> None:
+    if len(frames) and int(max(frames.i.max(), frames.j.max())) >= n:
+        bad = np.flatnonzero((frames.i >= n) | (frames.j >= n))
+        k = int(bad[0])
+        raise InputError(
+            f"measurement {k} (frame {frames.frame[k]}): sensor index out of range "
+            f"(i = {frames.i[k]}, j = {frames.j[k]}, {n} sensors)"
+        )
 
 
 def locate(
@@ -125,6 +207,15 @@ def locate(
     starts: npt.ArrayLike | None = None,
     max_iterations: int = 100,
     threads: int | None = None,
+    threshold: float = 0.05,
+    confidence: float = 0.99,
+    min_iterations: int = 20,
+    ransac_max_iterations: int = 5000,
+    min_inliers: int | None = None,
+    sampling: str = "auto",
+    seed: int = 0,
+    velasco_outliers: int = 5,
+    truncation: float = 0.2,
 ) -> LocateResult:
     """Locate the source of every frame of a TDOA table.
 
@@ -136,20 +227,29 @@ def locate(
         Sensor positions in metres, ``D`` = 2 or 3.
     frames : TdoaTable
         Measurements; ``frames.i`` / ``frames.j`` index rows of ``sensors``. Several rows of a frame
-        with the same pair are hypotheses: the one with the highest score (else the first) is used.
-    method : {"spherical", "srls", "chan-ho", "plane", "minimal", "ml"}, default "ml"
-        Unconstrained spherical LS, Beck-Stoica SR-LS, Chan-Ho two-stage WLS, Schmidt's plane
-        intersection, the reference minimal solver (D + 1 sensors, best candidate), or maximum
-        likelihood by Levenberg-Marquardt started from a closed form.
+        with the same pair are hypotheses: the classical methods and chan-ho-best / velasco use the
+        one with the highest score (else the first); the :data:`POOL_METHODS` use every row.
+    method : str, default "ml"
+        One of :data:`METHODS`. Classical: ``spherical`` (unconstrained spherical LS), ``srls``
+        (Beck-Stoica SR-LS), ``chan-ho`` (two-stage WLS), ``plane`` (Schmidt's plane
+        intersection), ``minimal`` (reference minimal solver, best candidate), ``ml`` (maximum
+        likelihood by Levenberg-Marquardt from a closed form). Paper 000's robust method (vii)
+        ``ransac``: RANSAC over the whole pool with the 3-pair minimal solver (2 pairs in 2-D),
+        then truncated-L2 refinement. Its baselines: ``chan-ho-best`` (i, Chan-Ho on the
+        strongest hypotheses via one reference sensor), ``velasco`` (ii, TDOA-matrix denoising,
+        then Chan-Ho), ``l2-random`` / ``l1-random`` / ``tl1-random`` (iii-v, L2, L1 or truncated
+        L1 over the pool from one random start) and ``tl1-multistart`` (vi, truncated L1 from ten
+        random starts, the lowest cost kept).
     loss : {"l2", "l1", "huber", "cauchy", "tl2", "tl1"}, default "l2"
         Loss of the ML method (``truncated-l2`` / ``truncated-l1`` are aliases). The closed forms
-        ignore it and report the L2 cost.
+        ignore it and report the L2 cost; the pool methods use their own losses.
     loss_scale : float, optional
         Scale of the loss in metres; required by huber, cauchy, tl2 and tl1 (for l1 it is the
         residual floor of the IRLS weights; l2 ignores it).
     reference : int or str, optional
         Reference sensor (row index, or id when ``sensors`` is a :class:`SensorTable`) for the
-        reference-vector methods; by default the core picks one.
+        reference-vector methods and chan-ho-best / velasco; by default the core picks one (for
+        the baselines: the sensor nearest the array's centroid).
     noise : {"pairs", "arrivals"}, default "pairs"
         Noise model for weights and covariances: independent per pair, or per sensor arrival.
     sigma : float, optional
@@ -159,20 +259,53 @@ def locate(
     starts : array_like, shape (F, D), optional
         ML start position per frame (m), replacing the closed-form initialisation.
     max_iterations : int, default 100
-        LM iteration limit.
+        Levenberg-Marquardt iteration limit (ML, the random-start baselines, the refinements).
+        The RANSAC loop's own limit is ``ransac_max_iterations``.
     threads : int, optional
         Worker threads (default: rayon's global pool, one per core).
+    threshold : float, default 0.05
+        RANSAC inlier threshold ``T`` (m, > 0): a candidate is an inlier when
+        ``|z - (||r_i - s|| - ||r_j - s||)| < T`` (paper 000 eq. 13). Also the radius within
+        which the random-start baselines report the candidates they explain.
+    confidence : float, default 0.99
+        RANSAC's adaptive stopping: stop once an all-inlier sample has been drawn with this
+        probability, in (0, 1).
+    min_iterations : int, default 20
+        RANSAC iterations run before adaptive stopping may end the loop (``<=
+        ransac_max_iterations``).
+    ransac_max_iterations : int, default 5000
+        Hard limit of RANSAC iterations per frame.
+    min_inliers : int, optional
+        Fewest inlier pairs for a RANSAC frame to be ``ok`` (else ``no_consensus``); default
+        ``max(D + 2, 15 %`` of the frame's distinct pairs``)``.
+    sampling : {"auto", "uniform", "prosac"}, default "auto"
+        RANSAC sampling: PROSAC (score-ordered) when the table has scores, else uniform
+        (``auto``); ``prosac`` without scores is an error.
+    seed : int, default 0
+        Seed of the randomised methods (``0 <= seed < 2**64``); frame ``k`` draws from
+        ``splitmix64(seed, k)``, so results do not depend on the thread count.
+    velasco_outliers : int, default 5
+        Number of outlying pairs the velasco baseline assumes (``>= 0``).
+    truncation : float, default 0.2
+        Truncation of the tl1 baselines' loss (m, > 0).
 
     Returns
     -------
     LocateResult
-        One entry per frame of ``frames`` (labels in ``result.frames``).
+        One entry per frame of ``frames`` (labels in ``result.frames``); for the pool methods
+        ``n_inliers`` and the per-row ``inlier`` mask say which candidates were used.
 
     Raises
     ------
     InputError
         Malformed input: a bad shape, a non-finite value, a sensor index out of range, an unknown
-        option value; the message names the argument and the measurement index.
+        option value, ``threshold <= 0``, ``confidence`` outside (0, 1), ``sampling="prosac"``
+        without scores; the message names the argument and the measurement index. A pool row
+        whose ``|z|`` exceeds its sensors' distance is not an error: it can only be an outlier.
+
+    References
+    ----------
+    Paper 000 (robust multilateration from pools of putative TDOAs), eqs. 8 and 13 and section VI.
 
     Examples
     --------
@@ -184,20 +317,37 @@ def locate(
     >>> res = hyperfix.locate(r, hyperfix.TdoaTable.single(i, j, z), method="srls")
     >>> res.status.tolist(), np.allclose(res.position[0], s)
     (['ok'], True)
+
+    A pool: every pair also has a wrong hypothesis; RANSAC finds the consistent ones.
+
+    >>> rng = np.random.default_rng(0)
+    >>> pool = hyperfix.TdoaTable.single(np.r_[i, i], np.r_[j, j], np.r_[z, rng.uniform(-2, 2, z.size)])
+    >>> rob = hyperfix.locate(r, pool, method="ransac", threshold=0.01)
+    >>> rob.status.tolist(), np.allclose(rob.position[0], s), rob.n_inliers.tolist()
+    (['ok'], True, [15])
+    >>> bool(rob.inlier[: z.size].all())
+    True
     """
     if not isinstance(frames, TdoaTable):
         raise InputError(f"frames: expected a TdoaTable, got {type(frames).__name__}")
     opts = _options(method, loss, loss_scale, noise, sigma, formulation, max_iterations, threads)
+    robust = _robust_options(
+        threshold,
+        confidence,
+        min_iterations,
+        ransac_max_iterations,
+        min_inliers,
+        sampling,
+        seed,
+        velasco_outliers,
+        truncation,
+    )
+    if robust["sampling"] == "prosac" and frames.score is None:
+        raise InputError("sampling 'prosac' needs scores: the TDOA table has no score column")
     pos = _sensor_positions(sensors)
     n, d = pos.shape
     ref = _reference_index(sensors, reference, n)
-    if len(frames) and int(max(frames.i.max(), frames.j.max())) >= n:
-        bad = np.flatnonzero((frames.i >= n) | (frames.j >= n))
-        k = int(bad[0])
-        raise InputError(
-            f"measurement {k} (frame {frames.frame[k]}): sensor index out of range "
-            f"(i = {frames.i[k]}, j = {frames.j[k]}, {n} sensors)"
-        )
+    _check_indices(frames, n)
     st = None
     if starts is not None:
         st = as_float_array("starts", starts, 2)
@@ -220,10 +370,19 @@ def locate(
         starts=st,
         max_iterations=opts["max_iterations"],
         threads=opts["threads"],
+        **robust,
     )
     if out["position"].shape != (frames.n_frames, d):  # pragma: no cover - a core bug
         raise RuntimeError(f"core returned positions of shape {out['position'].shape}")
-    return LocateResult.from_core(frames.labels, frames.offsets, out, opts["method"], opts["loss"])
+    return LocateResult.from_core(
+        frames.labels,
+        frames.offsets,
+        out,
+        opts["method"],
+        opts["loss"],
+        pool=opts["method"] in POOL_METHODS,
+        seed=robust["seed"],
+    )
 
 
 def locate_frame(
@@ -242,6 +401,15 @@ def locate_frame(
     sigma: float | None = None,
     formulation: str = "pairs",
     max_iterations: int = 100,
+    threshold: float = 0.05,
+    confidence: float = 0.99,
+    min_iterations: int = 20,
+    ransac_max_iterations: int = 5000,
+    min_inliers: int | None = None,
+    sampling: str = "auto",
+    seed: int = 0,
+    velasco_outliers: int = 5,
+    truncation: float = 0.2,
 ) -> Estimate:
     """Locate the source of a single frame of measurements.
 
@@ -259,6 +427,10 @@ def locate_frame(
         ML start position (m).
     method, loss, loss_scale, reference, noise, sigma, formulation, max_iterations
         As in :func:`locate`.
+    threshold, confidence, min_iterations, ransac_max_iterations, min_inliers, sampling, seed
+        RANSAC options, as in :func:`locate`.
+    velasco_outliers, truncation
+        Baseline options, as in :func:`locate`.
 
     Returns
     -------
@@ -296,10 +468,247 @@ def locate_frame(
         formulation=formulation,
         starts=st,
         max_iterations=max_iterations,
+        threshold=threshold,
+        confidence=confidence,
+        min_iterations=min_iterations,
+        ransac_max_iterations=ransac_max_iterations,
+        min_inliers=min_inliers,
+        sampling=sampling,
+        seed=seed,
+        velasco_outliers=velasco_outliers,
+        truncation=truncation,
     )
     if len(res) == 0:
         raise InputError("locate_frame: no measurements")
     return res[0]
+
+
+def _initial_path(
+    init: LocateResult | EstimateTable | npt.ArrayLike, frames: TdoaTable, d: int
+) -> np.ndarray:
+    """``init`` as an ``(F, D)`` array aligned with ``frames.labels``; NaN rows = no start."""
+    if isinstance(init, (LocateResult, EstimateTable)):
+        labels = init.frames if isinstance(init, LocateResult) else init.frame
+        if init.dimension != d:
+            raise InputError(f"init is {init.dimension}-D but the sensors are {d}-D: 2-D and 3-D mixed")
+        out = np.full((frames.n_frames, d), np.nan)
+        order = np.argsort(labels, kind="stable")
+        where = np.searchsorted(labels[order], frames.labels)
+        where_c = np.minimum(where, max(len(labels) - 1, 0))
+        if len(labels):
+            found = (where < len(labels)) & (labels[order][where_c] == frames.labels)
+        else:
+            found = np.zeros(frames.n_frames, dtype=bool)
+        rows = order[where_c[found]]
+        good = init.ok[rows]
+        out[np.flatnonzero(found)[good]] = init.position[rows[good]]
+        return out
+    a = as_float_array("init", init, 2, finite=False)
+    if a.shape != (frames.n_frames, d):
+        raise InputError(f"init: expected shape ({frames.n_frames}, {d}), got {a.shape}")
+    nan = np.isnan(a)
+    partial = np.asarray(nan.any(axis=1) & ~nan.all(axis=1), dtype=np.bool_)
+    bad = (~np.isfinite(a) & ~nan) | (partial[:, None] & nan)
+    if bad.any():
+        k, c = (int(x[0]) for x in np.nonzero(bad))
+        raise InputError(f"init[{k}, {c}] is not finite ({a[k, c]}); a frame without a start must be all NaN")
+    return a
+
+
+def _frame_times(frames: TdoaTable, times: npt.ArrayLike | None) -> np.ndarray:
+    """Frame times (s, strictly increasing): given, else the table's ``time`` column (a frame's
+    first row), else the frame labels."""
+    if times is not None:
+        t = as_float_array("times", times, 1)
+        if t.shape != (frames.n_frames,):
+            raise InputError(f"times: expected {frames.n_frames} values (one per frame), got {t.shape[0]}")
+        what = "times"
+    elif frames.time is not None:
+        t = np.ascontiguousarray(frames.time[frames.offsets[:-1]], dtype=np.float64)
+        what = "the time column"
+    else:
+        return np.ascontiguousarray(frames.labels, dtype=np.float64)
+    if t.size > 1:
+        step = np.diff(t)
+        if not (step > 0).all():
+            k = int(np.flatnonzero(~(step > 0))[0])
+            raise InputError(
+                f"{what}: frame times must increase strictly with the frame label, but frame "
+                f"{frames.labels[k + 1]} is at {t[k + 1]} s and frame {frames.labels[k]} at {t[k]} s"
+            )
+    return t
+
+
+def _frame_costs(
+    sensors: np.ndarray, frames: TdoaTable, position: np.ndarray, inlier: np.ndarray, threshold: float
+) -> np.ndarray:
+    """Per frame ``sum over pairs min(e², T²)``: squared residuals of the inlier rows plus ``T²``
+    for every distinct pair without an inlier."""
+    n_frames = frames.n_frames
+    frame_of_row = np.repeat(np.arange(n_frames), np.diff(frames.offsets))
+    rows = np.flatnonzero(inlier)
+    f = frame_of_row[rows]
+    s = position[f]
+    pred = np.linalg.norm(sensors[frames.i[rows]] - s, axis=1) - np.linalg.norm(
+        sensors[frames.j[rows]] - s, axis=1
+    )
+    data = np.bincount(f, weights=(frames.z[rows] - pred) ** 2, minlength=n_frames)
+    n = sensors.shape[0]
+    lo = np.minimum(frames.i, frames.j)
+    hi = np.maximum(frames.i, frames.j)
+    keys = np.unique((frame_of_row * n + lo) * n + hi)
+    n_pairs = np.bincount(keys // (n * n), minlength=n_frames)
+    n_in = np.bincount(f, minlength=n_frames)
+    out: np.ndarray = data + threshold**2 * (n_pairs - n_in)
+    return out
+
+
+def smooth(
+    sensors: SensorTable | npt.ArrayLike,
+    frames: TdoaTable,
+    init: LocateResult | EstimateTable | npt.ArrayLike,
+    *,
+    times: npt.ArrayLike | None = None,
+    lam: float = 1e3,
+    threshold: float = 0.05,
+    refine_sensors: bool = False,
+    max_iterations: int = 50,
+    min_start_inliers: int | None = None,
+    threads: int | None = None,
+) -> SmoothResult:
+    """Refine a whole source path at once under a smoothness prior (paper 000 eq. 14).
+
+    Minimises, over every frame's position ``s_k`` (and optionally the sensor positions),
+    ``sum_k sum_pairs min(e², T²) + lam * sum_k ||s_{k-1} - 2 s_k + s_{k+1}||²`` where ``e`` is
+    the residual of the pair's best candidate (so each pair counts at most one inlier, as in
+    RANSAC), by sparse Levenberg-Marquardt over the banded normal equations. Frames without a
+    start are first interpolated along the path, then refined: this is how frames where RANSAC
+    failed get positions. With uneven frame times the second difference is time-weighted (and
+    scaled by the median spacing², so ``lam`` keeps its meaning).
+
+    Parameters
+    ----------
+    sensors : SensorTable or array_like, shape (N, D), float64
+        Sensor positions in metres (the start when ``refine_sensors``).
+    frames : TdoaTable
+        The pool: every row is a candidate; several rows of one pair compete.
+    init : LocateResult, EstimateTable or array_like, shape (F, D)
+        Initial positions (m). A result or estimates table is matched to ``frames`` by frame
+        label; its failed frames and frames it lacks have no start. An array has one row per
+        frame of ``frames``, all-NaN rows meaning no start.
+    times : array_like, shape (F,), optional
+        Frame times (s, strictly increasing). Default: the table's ``time`` column (each frame's
+        first row), else the frame labels.
+    lam : float, default 1e3
+        Weight of the second-difference prior (``>= 0``; both terms are in m²).
+    threshold : float, default 0.05
+        Truncation ``T`` of the data term (m, > 0): larger residuals are outliers.
+    refine_sensors : bool, default False
+        Also refine the sensor positions (the gauge is fixed on three well-spread sensors).
+    max_iterations : int, default 50
+        Levenberg-Marquardt iteration limit.
+    min_start_inliers : int, optional
+        A start is trusted only when this many of its frame's pairs have a candidate within
+        ``threshold`` of it; the other starts are replaced by interpolation from trusted
+        neighbours (a wild per-frame estimate would otherwise drag its neighbours away through
+        the prior). Default ``max(D + 2, 15 %`` of the frame's pairs``)``, RANSAC's acceptance
+        rule; 0 trusts every start.
+    threads : int, optional
+        Worker threads (default: rayon's global pool).
+
+    Returns
+    -------
+    SmoothResult
+        Every frame's smoothed position, the sensors, the inliers and the costs.
+
+    Raises
+    ------
+    InputError
+        On bad shapes or values, ``lam < 0``, ``threshold <= 0``, non-increasing times, 2-D and
+        3-D mixed, or when no frame has a start.
+
+    References
+    ----------
+    Paper 000, eq. 14 and section V-C.
+
+    Examples
+    --------
+    >>> import numpy as np, hyperfix
+    >>> sc = hyperfix.simulate_pool(dataset="c", frames=60, seed=1)
+    >>> rob = hyperfix.locate(sc.sensors, sc.tdoa, method="ransac")
+    >>> init = np.where(np.arange(60)[:, None] % 5 == 0, np.nan, rob.position)  # drop frames
+    >>> sm = hyperfix.smooth(sc.sensors, sc.tdoa, init)
+    >>> bool(sm.ok.all()), int((~sm.had_start).sum())
+    (True, 12)
+    >>> err = np.linalg.norm(sm.position - sc.truth.position, axis=1)
+    >>> bool(np.median(err) < 0.01), bool(err.max() < 0.15)
+    (True, True)
+    """
+    if not isinstance(frames, TdoaTable):
+        raise InputError(f"frames: expected a TdoaTable, got {type(frames).__name__}")
+    lam_ = as_float("lam", lam)
+    if lam_ < 0:
+        raise InputError(f"lam = {lam_}: must be >= 0")
+    thr = as_float("threshold", threshold, positive=True)
+    if not isinstance(refine_sensors, (bool, np.bool_)):
+        raise InputError(f"refine_sensors: expected a bool, got {refine_sensors!r}")
+    iters = as_int("max_iterations", max_iterations, minimum=1, maximum=MAX_COUNT)
+    trust = (
+        None
+        if min_start_inliers is None
+        else as_int("min_start_inliers", min_start_inliers, minimum=0, maximum=MAX_COUNT)
+    )
+    nthreads = _threads(threads)
+    pos = _sensor_positions(sensors)
+    n, d = pos.shape
+    ids = sensors.ids if isinstance(sensors, SensorTable) else tuple(str(k) for k in range(n))
+    _check_indices(frames, n)
+    if frames.n_frames == 0:
+        raise InputError("frames: no measurements, nothing to smooth")
+    start = _initial_path(init, frames, d)
+    had_start = ~np.isnan(start).all(axis=1)
+    if not had_start.any():
+        raise InputError("init: no frame has an initial position")
+    t = _frame_times(frames, times)
+    out = _core.smooth(
+        pos,
+        frames.offsets,
+        frames.i,
+        frames.j,
+        frames.z,
+        start,
+        times=t,
+        lambda_=lam_,
+        threshold=thr,
+        refine_sensors=bool(refine_sensors),
+        max_iterations=iters,
+        min_start_inliers=trust,
+        threads=nthreads,
+    )
+    position = np.asarray(out["position"], dtype=np.float64)
+    # Fixed sensors are the input ones exactly (the core's copy went through its normalisation).
+    new_sensors = np.asarray(out["sensors"], dtype=np.float64) if refine_sensors else pos
+    if position.shape != (frames.n_frames, d) or new_sensors.shape != (n, d):  # pragma: no cover
+        raise RuntimeError(f"core returned shapes {position.shape} and {new_sensors.shape}")
+    inlier = np.asarray(out["inlier"], dtype=np.bool_)
+    return SmoothResult(
+        frames=_frozen(frames.labels),
+        position=_frozen(position),
+        sensors=SensorTable(
+            ids, new_sensors, source=sensors.source if isinstance(sensors, SensorTable) else ""
+        ),
+        inlier=_frozen(inlier),
+        n_inliers=_frozen(np.asarray(out["n_inliers"], dtype=np.int64)),
+        frame_cost=_frozen(_frame_costs(new_sensors, frames, position, inlier, thr)),
+        had_start=_frozen(had_start),
+        cost=float(out["cost"]),
+        initial_cost=float(out["initial_cost"]),
+        iterations=int(out["iterations"]),
+        converged=bool(out["converged"]),
+        lam=lam_,
+        threshold=thr,
+        refine_sensors=bool(refine_sensors),
+    )
 
 
 def average_tdoa(

@@ -1,8 +1,9 @@
 """Frozen data classes around the inputs and outputs of :mod:`hyperfix._core`.
 
 Inputs are tables (:class:`SensorTable`, :class:`TdoaTable`, :class:`TruthTable`); outputs are
-:class:`LocateResult` (many frames), :class:`Estimate` (one frame), :class:`EstimateTable` (what an
-estimates file holds), :class:`AveragedTdoa` and :class:`CrbResult`. Every constructor coerces its
+:class:`LocateResult` (many frames), :class:`Estimate` (one frame), :class:`SmoothResult` (a smoothed
+path), :class:`EstimateTable` (what an estimates file holds), :class:`AveragedTdoa` and
+:class:`CrbResult`. Every constructor coerces its
 arrays (``float64`` / ``int64``, C-contiguous, read-only) and raises :class:`InputError` on
 malformed input, so a table that exists is valid.
 
@@ -12,6 +13,7 @@ a measurement ``(i, j, z)`` means ``z = ||r_i - s|| - ||r_j - s||`` metres.
 
 from __future__ import annotations
 
+import itertools
 import math
 import operator
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -31,6 +33,7 @@ __all__ = [
     "Evaluation",
     "LocateResult",
     "SensorTable",
+    "SmoothResult",
     "TdoaTable",
     "TruthTable",
     "evaluate",
@@ -466,6 +469,12 @@ class Estimate:
         Residual ``z - (||r_i - s|| - ||r_j - s||)`` (m) of each of the frame's measurements.
     note : str
         Why an ``ok`` estimate took a fallback path, else ``""``.
+    n_inliers : int
+        Inlier candidates of a pool method, else ``n_used`` (-1 when not given).
+    inlier : ndarray of bool, shape (P,)
+        Which of the frame's measurements are inliers (pool methods; all False otherwise).
+    candidates : ndarray, shape (k, D)
+        The minimal solver's candidate positions (m), when the method reports them.
     """
 
     frame: int
@@ -478,6 +487,9 @@ class Estimate:
     n_candidates: int
     residuals: FloatArray
     note: str = ""
+    n_inliers: int = -1
+    inlier: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
+    candidates: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def ok(self) -> bool:
@@ -489,7 +501,8 @@ class Estimate:
             return f"Estimate(frame {self.frame}: {self.status})"
         p = ", ".join(f"{v:.4g}" for v in self.position)
         return (
-            f"Estimate(frame {self.frame}: ok at ({p}) m, cost {self.cost:.3g}, {self.n_used} measurements)"
+            f"Estimate(frame {self.frame}: ok at ({p}) m, cost {self.cost:.3g}, {self.n_used} measurements"
+            + (f", {self.n_inliers} inliers)" if self.inlier.any() else ")")
         )
 
 
@@ -516,13 +529,26 @@ class LocateResult:
         Measurements used (one hypothesis per pair).
     n_candidates : ndarray of int64, shape (F,)
         Candidate solutions of the minimal solver (0 for other methods).
+    n_inliers : ndarray of int64, shape (F,)
+        For the pool methods (``hyperfix.POOL_METHODS``): the inlier candidates, at most one per
+        pair (0 where failed); for the other methods ``n_used``.
     notes : tuple of str, length F
         Why an ``ok`` estimate took a fallback path, ``""`` otherwise.
     residuals : ndarray of float64, shape (P,)
         Residual of every measurement (m), aligned with the rows of the :class:`TdoaTable`;
         NaN for the rows of failed frames.
+    offsets : ndarray of int64, shape (F + 1,)
+        The table's CSR offsets: frame ``k`` owns rows ``offsets[k]:offsets[k + 1]``.
+    inlier : ndarray of bool, shape (P,)
+        Rows judged inliers by a pool method (at most one per pair and frame), aligned with the
+        table's rows; all False for the other methods.
+    candidates : tuple of ndarray, length F
+        Per frame, the ``(k, D)`` candidate positions (m) of the minimal solver, for the
+        methods that report them (``minimal``; ``ml`` when its start was ambiguous).
     method, loss : str
         The method and loss that produced the result.
+    seed : int
+        Seed of the randomised methods (reported for every method).
     """
 
     frames: IntArray
@@ -536,14 +562,30 @@ class LocateResult:
     notes: tuple[str, ...]
     residuals: FloatArray
     offsets: IntArray
+    n_inliers: IntArray
+    inlier: npt.NDArray[np.bool_]
+    candidates: tuple[FloatArray, ...]
     method: str = "ml"
     loss: str = "l2"
+    seed: int = 0
 
     @classmethod
     def from_core(
-        cls, frames: IntArray, offsets: IntArray, out: Mapping[str, Any], method: str, loss: str
+        cls,
+        frames: IntArray,
+        offsets: IntArray,
+        out: Mapping[str, Any],
+        method: str,
+        loss: str,
+        *,
+        pool: bool = False,
+        seed: int = 0,
     ) -> LocateResult:
-        """Wraps the dict returned by ``_core.locate_batch`` (private)."""
+        """Wraps the dict returned by ``_core.locate_batch`` (private); ``pool`` says whether
+        the method reports inliers (then ``n_inliers`` is the core's, else ``n_used``)."""
+        cand = np.asarray(out["candidates"], dtype=np.float64)
+        cand_off = np.asarray(out["candidate_offsets"], dtype=np.int64)
+        candidates = tuple(_frozen(cand[int(a) : int(b)]) for a, b in itertools.pairwise(cand_off))
         return cls(
             frames=_frozen(np.asarray(frames, dtype=np.int64)),
             position=_frozen(out["position"]),
@@ -556,8 +598,12 @@ class LocateResult:
             notes=tuple(out["notes"]),
             residuals=_frozen(out["residuals"]),
             offsets=_frozen(np.asarray(offsets, dtype=np.int64)),
+            n_inliers=_frozen(out["n_inliers"] if pool else out["n_used"]),
+            inlier=_frozen(np.asarray(out["inlier"], dtype=np.bool_)),
+            candidates=candidates,
             method=method,
             loss=loss,
+            seed=seed,
         )
 
     @property
@@ -600,6 +646,9 @@ class LocateResult:
             n_candidates=int(self.n_candidates[k]),
             residuals=self.residuals[a:b],
             note=self.notes[k],
+            n_inliers=int(self.n_inliers[k]),
+            inlier=self.inlier[a:b],
+            candidates=self.candidates[k],
         )
 
     def __repr__(self) -> str:
@@ -609,6 +658,96 @@ class LocateResult:
         med = f", median cost {np.median(cost):.3g}" if cost.size else ""
         return (
             f"LocateResult(method={self.method!r}, {n} frames in {dim}: {_count_statuses(self.status)}{med})"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class SmoothResult:
+    """A whole source path refined at once, as returned by :func:`hyperfix.smooth`.
+
+    The path minimises the robust pool cost of every frame (truncated L2 at ``threshold``, at
+    most one candidate per pair) plus ``lam * sum ||s_{k-1} - 2 s_k + s_{k+1}||²`` (paper 000
+    eq. 14); frames without a start were interpolated first, so every frame has a position.
+
+    Attributes
+    ----------
+    frames : ndarray of int64, shape (F,)
+        Frame labels (those of the :class:`TdoaTable`).
+    position : ndarray of float64, shape (F, D)
+        Smoothed source positions (m).
+    sensors : SensorTable
+        Sensor positions (m): refined when ``refine_sensors``, else the input ones; the ids are
+        the input table's (``"0"``, ``"1"``, ... for an array).
+    inlier : ndarray of bool, shape (P,)
+        Rows of the table that are inliers of the smoothed path (at most one per pair and frame).
+    n_inliers : ndarray of int64, shape (F,)
+        Inlier pairs per frame.
+    frame_cost : ndarray of float64, shape (F,)
+        Each frame's data cost ``sum over pairs min(e², T²)`` (m²) at the result.
+    had_start : ndarray of bool, shape (F,)
+        Frames that had an initial position (the others were interpolated).
+    cost, initial_cost : float
+        The whole objective (data + prior, m²) at the result and at the start.
+    iterations : int
+        Levenberg-Marquardt iterations.
+    converged : bool
+        A tolerance was met before the iteration limit.
+    lam, threshold : float
+        The prior weight and the truncation ``T`` (m) used.
+    refine_sensors : bool
+        Whether the sensors were free.
+    """
+
+    frames: IntArray
+    position: FloatArray
+    sensors: SensorTable
+    inlier: npt.NDArray[np.bool_]
+    n_inliers: IntArray
+    frame_cost: FloatArray
+    had_start: npt.NDArray[np.bool_]
+    cost: float
+    initial_cost: float
+    iterations: int
+    converged: bool
+    lam: float
+    threshold: float
+    refine_sensors: bool
+
+    @property
+    def ok(self) -> npt.NDArray[np.bool_]:
+        """Boolean mask, shape ``(F,)``: frames with a finite position."""
+        return np.asarray(np.isfinite(self.position).all(axis=1), dtype=np.bool_)
+
+    @property
+    def dimension(self) -> int:
+        """Spatial dimension ``D``."""
+        return int(self.position.shape[1])
+
+    def __len__(self) -> int:
+        return int(self.frames.shape[0])
+
+    def to_estimates(self) -> EstimateTable:
+        """The file view: status ``ok`` for every frame with a position (``no_convergence``
+        otherwise), ``cost`` = :attr:`frame_cost`, ``n_inliers`` from the smoother, no std."""
+        ok = self.ok
+        status = np.where(ok, STATUS_OK, "no_convergence")
+        return EstimateTable(
+            self.frames,
+            np.where(ok[:, None], self.position, np.nan),
+            status,
+            np.where(ok, self.frame_cost, np.nan),
+            n_inliers=self.n_inliers,
+        )
+
+    def __repr__(self) -> str:
+        n = len(self)
+        gaps = int(n - np.count_nonzero(self.had_start))
+        conv = "converged" if self.converged else "not converged"
+        free = "sensors refined" if self.refine_sensors else "sensors fixed"
+        return (
+            f"SmoothResult({n} frames in {self.dimension}-D ({gaps} without a start), cost "
+            f"{self.cost:.4g} from {self.initial_cost:.4g} m², {self.iterations} iterations, {conv}, "
+            f"{free})"
         )
 
 
@@ -627,7 +766,7 @@ class EstimateTable:
     cost : array_like of float, shape (F,)
         Cost at the solution, NaN for failed frames.
     n_inliers : array_like of int, shape (F,), optional
-        Measurements the estimate used.
+        Inliers of a pool method or of the smoother, else the measurements the estimate used.
     std : array_like of float, shape (F, D), optional
         Per-axis standard deviations (m), NaN where unavailable.
 
@@ -687,14 +826,14 @@ class EstimateTable:
 
     @classmethod
     def from_result(cls, result: LocateResult) -> EstimateTable:
-        """The file view of a :class:`LocateResult` (``n_inliers = n_used``, ``std`` from the
-        covariance diagonal)."""
+        """The file view of a :class:`LocateResult` (``n_inliers`` of the result: the inliers of
+        a pool method, ``n_used`` otherwise; ``std`` from the covariance diagonal)."""
         return cls(
             result.frames,
             result.position,
             result.status,
             result.cost,
-            n_inliers=result.n_used,
+            n_inliers=result.n_inliers,
             std=result.std,
         )
 

@@ -8,6 +8,12 @@ outliers), each with a ``score`` where the true hypothesis tends to score higher
 
 Randomness comes from ``numpy.random.default_rng(seed)`` only, drawn in a fixed order, so a seed
 gives the same scene on every machine.
+
+:func:`simulate_pool` builds the pools of paper 000's datasets (a)-(d) instead, with the Rust core's
+generator (``hyperfix::synth::pool_frame``): the 12-microphone room, a smooth moving source, 96 kHz,
+inlier noise given in samples, several candidates per pair of which most are wrong, half of the
+wrong ones first-order wall echoes of the shoebox room (they agree with each other across the pairs
+that share a microphone, so they form a competing consensus), the rest uniform.
 """
 
 from __future__ import annotations
@@ -23,12 +29,20 @@ from hyperfix._core import SPEED_OF_SOUND_DEFAULT, InputError
 from hyperfix.results import SensorTable, TdoaTable, TruthTable, as_choice, as_float, as_int
 
 __all__ = [
+    "DATASETS",
     "LAYOUTS",
+    "MIC_ERROR_DEFAULT",
+    "PAPER_DATASETS",
+    "PAPER_FS",
+    "PAPER_HOP",
     "ROOM_SIZE",
+    "PoolShape",
     "Scene",
     "random_layout",
     "room12",
+    "room_path",
     "simulate",
+    "simulate_pool",
     "source_path",
     "write_scene",
 ]
@@ -42,6 +56,50 @@ PATH_EXTENT = 0.6
 #: Score distributions (Beta parameters) of true and of outlier hypotheses.
 TRUE_SCORE_BETA = (5.0, 2.0)
 OUTLIER_SCORE_BETA = (2.0, 5.0)
+#: Sample rate of paper 000's recordings (Hz): :func:`simulate_pool` gives its noise in samples.
+PAPER_FS = 96_000.0
+#: Hop between paper 000's frames, in samples: frames come at ``fs / PAPER_HOP`` per second.
+PAPER_HOP = 1000
+#: Standard deviation (m, per coordinate) of the microphone position errors of dataset (d).
+MIC_ERROR_DEFAULT = 0.04
+#: Paper 000's datasets.
+DATASETS: tuple[str, ...] = ("a", "b", "c", "d")
+
+
+@dataclass(frozen=True)
+class PoolShape:
+    """The shape of one of paper 000's pools.
+
+    Attributes
+    ----------
+    sigma_samples : float
+        Inlier noise standard deviation in samples (at :data:`PAPER_FS`).
+    hypotheses : int
+        Candidates per (non-missing) pair.
+    p_true : float
+        Probability that a pair's true TDOA is among its candidates (``1 - p_true`` of the pairs
+        are outliers only).
+    missing : float
+        Fraction of pairs without any candidate.
+    """
+
+    sigma_samples: float
+    hypotheses: int
+    p_true: float
+    missing: float
+
+
+#: Datasets (a)-(d) of paper 000: (a) one hypothesis, sigma 2 samples; (b) as (a) with 20 %
+#: missing and 20 % outliers; (c) four hypotheses, sigma 5 samples, 86 % outliers (the true TDOA
+#: is among the four candidates of 56 % of the pairs); (d) as (c), the locator being given
+#: perturbed microphone positions. Identical to ``PoolScene::paper_*`` of the Rust core (a test
+#: checks it).
+PAPER_DATASETS: dict[str, PoolShape] = {
+    "a": PoolShape(2.0, 1, 1.0, 0.0),
+    "b": PoolShape(2.0, 1, 0.8, 0.2),
+    "c": PoolShape(5.0, 4, 0.56, 0.0),
+    "d": PoolShape(5.0, 4, 0.56, 0.0),
+}
 
 
 def room12() -> npt.NDArray[np.float64]:
@@ -102,6 +160,32 @@ def source_path(n_frames: int, dim: int) -> npt.NDArray[np.float64]:
     return path
 
 
+def room_path(n_frames: int, frame_rate: float = 10.0) -> npt.NDArray[np.float64]:
+    """The smooth source path of the paper-000 pools, shape (n_frames, 3), metres.
+
+    Frame ``k`` is at time ``t = k / frame_rate`` (s):
+    ``x = 2.0 + 1.3 sin(0.21 t)``, ``y = 2.3 + 1.6 sin(0.13 t + 0.7)``,
+    ``z = 0.75 + 0.45 sin(0.31 t + 1.9)``: a walk at about 0.3 m/s that stays inside the
+    4.0 x 4.6 x 1.5 m room whatever the number of frames (identical to
+    ``hyperfix::synth::room_path``).
+
+    Examples
+    --------
+    >>> p = room_path(1000)
+    >>> p.shape, bool((p > 0.25).all() and (p < [3.75, 4.35, 1.25]).all())
+    ((1000, 3), True)
+    """
+    t = np.arange(n_frames) / frame_rate
+    path: npt.NDArray[np.float64] = np.column_stack(
+        [
+            2.0 + 1.3 * np.sin(0.21 * t),
+            2.3 + 1.6 * np.sin(0.13 * t + 0.7),
+            0.75 + 0.45 * np.sin(0.31 * t + 1.9),
+        ]
+    )
+    return path
+
+
 @dataclass(frozen=True, eq=False)
 class Scene:
     """A simulated scene.
@@ -122,6 +206,12 @@ class Scene:
         Noise standard deviation (m).
     noise : str
         ``"pairs"`` or ``"arrivals"``.
+    dataset : str, optional
+        Paper 000's dataset (``"a"`` .. ``"d"``) for a :func:`simulate_pool` scene.
+    sensors_est : SensorTable, optional
+        Dataset (d): the perturbed sensor positions a locator is given (same ids).
+    is_true : ndarray of bool, shape (P,), optional
+        For a pool: whether each row of ``tdoa`` is the true TDOA of its pair (with noise).
     """
 
     sensors: SensorTable
@@ -130,10 +220,23 @@ class Scene:
     seed: int
     sigma: float
     noise: str
+    dataset: str | None = None
+    sensors_est: SensorTable | None = None
+    is_true: npt.NDArray[np.bool_] | None = None
+
+    @property
+    def locator_sensors(self) -> SensorTable:
+        """The sensors a locator is given: :attr:`sensors_est` when present, else the true ones."""
+        return self.sensors_est if self.sensors_est is not None else self.sensors
 
     def __repr__(self) -> str:
+        extra = ""
+        if self.dataset is not None:
+            extra = f"dataset {self.dataset}, "
+            if self.is_true is not None and self.is_true.size:
+                extra += f"{100.0 * float(np.mean(~self.is_true)):.0f} % outliers, "
         return (
-            f"Scene({len(self.sensors)} sensors in {self.sensors.dimension}-D, "
+            f"Scene({extra}{len(self.sensors)} sensors in {self.sensors.dimension}-D, "
             f"{len(self.truth)} frames, {len(self.tdoa)} measurements, sigma {self.sigma:g} m "
             f"({self.noise}), seed {self.seed})"
         )
@@ -270,12 +373,179 @@ def simulate(
     return Scene(sensors, table, TruthTable(np.arange(f)[present], truth[present]), sd, s, model)
 
 
+def _fraction(name: str, value: float | None) -> float | None:
+    if value is None:
+        return None
+    v = as_float(name, value)
+    if not 0.0 <= v <= 1.0:
+        raise InputError(f"{name} = {v}: must be a fraction in [0, 1]")
+    return v
+
+
+def simulate_pool(
+    *,
+    dataset: str = "c",
+    frames: int = 100,
+    frame_rate: float | None = None,
+    seed: int = 0,
+    mic_error: float | None = None,
+    sigma: float | None = None,
+    hypotheses: int | None = None,
+    missing: float | None = None,
+    outliers: float | None = None,
+    echo_share: float = 0.5,
+    fs: float = PAPER_FS,
+    speed_of_sound: float = SPEED_OF_SOUND_DEFAULT,
+) -> Scene:
+    """Simulate a pool shaped like paper 000's dataset (a), (b), (c) or (d).
+
+    The sensors are the 12-microphone room (:func:`room12`), the source walks along
+    :func:`room_path`, and every frame gets a pool from the Rust core's generator: for each pair
+    ``hypotheses`` candidates with GCC-like scores in (0, 1]; with probability ``p_true`` one of
+    them is the true TDOA with Gaussian noise, the others are outliers, ``echo_share`` of them
+    TDOAs of first-order wall echoes (image sources of the room), the rest uniform on
+    ``[-||r_i - r_j||, ||r_i - r_j||]``. Each pair's rows are listed by decreasing score, as a
+    peak picker would list them.
+
+    Parameters
+    ----------
+    dataset : {"a", "b", "c", "d"}, default "c"
+        The paper's shape (:data:`PAPER_DATASETS`). For "d" the scene also carries
+        ``sensors_est``, the microphone positions with Gaussian errors of ``mic_error``.
+    frames : int, default 100
+        Number of frames (labels 0 .. F-1).
+    frame_rate : float, optional
+        Frames per second: the ``time`` column (s) and the step along the path. Default
+        ``fs / PAPER_HOP`` (96 per second, paper 000's hop of 1000 samples).
+    seed : int, default 0
+        Seed of the pools (frame ``k`` draws from ``splitmix64(seed, k)``) and of the
+        microphone errors (``numpy.random.default_rng(seed)``).
+    mic_error : float, optional
+        Dataset (d) only: std (m, per coordinate) of the microphone position errors, default
+        :data:`MIC_ERROR_DEFAULT`.
+    sigma : float, optional
+        Inlier noise std in metres, overriding the dataset's (converted to samples at ``fs``).
+    hypotheses : int, optional
+        Candidates per pair, overriding the dataset's.
+    missing : float, optional
+        Fraction of pairs without candidates, overriding the dataset's.
+    outliers : float, optional
+        Fraction of pairs whose true TDOA is not among the candidates (``1 - p_true``),
+        overriding the dataset's.
+    echo_share : float, default 0.5
+        Fraction of the outlier candidates that are wall echoes.
+    fs : float, default 96000
+        Sample rate (Hz) in which the dataset's noise is given.
+    speed_of_sound : float, default 343.0
+        m/s.
+
+    Returns
+    -------
+    Scene
+        With ``dataset``, ``is_true`` (per TDOA row) and, for (d), ``sensors_est``; ``sigma`` is
+        the inlier noise in metres.
+
+    Raises
+    ------
+    InputError
+        On an unknown dataset or an out-of-range argument (a fraction outside [0, 1],
+        ``mic_error`` for a dataset other than d, ...).
+
+    Examples
+    --------
+    >>> sc = simulate_pool(dataset="c", frames=10, seed=2)
+    >>> sc.tdoa.n_frames, len(sc.tdoa), sc.tdoa.score is not None, round(sc.sigma, 5)
+    (10, 2640, True, 0.01786)
+    >>> 0.8 < float(np.mean(~sc.is_true)) < 0.92
+    True
+    >>> d = simulate_pool(dataset="d", frames=5, mic_error=0.03)
+    >>> d.sensors_est.ids == d.sensors.ids, bool(np.abs(d.sensors_est.positions - d.sensors.positions).max() > 0)
+    (True, True)
+    """
+    from hyperfix import _core
+
+    ds = as_choice("dataset", dataset, DATASETS)
+    shape = PAPER_DATASETS[ds]
+    f = as_int("frames", frames, minimum=1, maximum=10**8)
+    rate_hz = as_float("fs", fs, positive=True)
+    rate = rate_hz / PAPER_HOP if frame_rate is None else as_float("frame_rate", frame_rate, positive=True)
+    if not np.isfinite((f - 1) / rate):
+        raise InputError(f"frame_rate = {rate}: too small, the frame times overflow")
+    sd = as_int("seed", seed, minimum=0, maximum=2**64 - 1)
+    c = as_float("speed_of_sound", speed_of_sound, positive=True)
+    if mic_error is not None and ds != "d":
+        raise InputError(f"mic_error applies to dataset d only (got dataset {ds!r})")
+    err = MIC_ERROR_DEFAULT if mic_error is None else as_float("mic_error", mic_error)
+    if err < 0:
+        raise InputError(f"mic_error = {err}: must be >= 0 metres")
+    sig_samples = shape.sigma_samples
+    if sigma is not None:
+        sig_m = as_float("sigma", sigma)
+        if sig_m < 0:
+            raise InputError(f"sigma = {sig_m}: must be >= 0 metres")
+        sig_samples = sig_m * rate_hz / c
+    k_hyp = (
+        shape.hypotheses if hypotheses is None else as_int("hypotheses", hypotheses, minimum=1, maximum=100)
+    )
+    miss = _fraction("missing", missing)
+    outl = _fraction("outliers", outliers)
+    echo = as_float("echo_share", echo_share)
+    if not 0.0 <= echo <= 1.0:
+        raise InputError(f"echo_share = {echo}: must be a fraction in [0, 1]")
+    r = room12()
+    truth = room_path(f, rate)
+    pool = _core.simulate_pool(
+        r,
+        truth,
+        dataset=ds,
+        room=ROOM_SIZE,
+        fs=rate_hz,
+        c=c,
+        sigma_samples=sig_samples,
+        hypotheses=k_hyp,
+        p_true=shape.p_true if outl is None else 1.0 - outl,
+        missing=shape.missing if miss is None else miss,
+        echo_share=echo,
+        seed=sd,
+    )
+    frame = np.repeat(np.arange(f, dtype=np.int64), np.diff(pool["offsets"]))
+    i, j, score = pool["i"], pool["j"], pool["score"]
+    order = np.lexsort((-score, j, i, frame))
+    table = TdoaTable(
+        frame[order],
+        i[order],
+        j[order],
+        pool["z"][order],
+        score=score[order],
+        time=frame[order] / rate,
+    )
+    ids = tuple(f"m{k}" for k in range(r.shape[0]))
+    sensors = SensorTable(ids, r)
+    est = None
+    if ds == "d":
+        rng = np.random.default_rng(sd)
+        est = SensorTable(ids, r + err * rng.standard_normal(r.shape))
+    present = np.isin(np.arange(f), table.labels)
+    return Scene(
+        sensors,
+        table,
+        TruthTable(np.arange(f)[present], truth[present]),
+        sd,
+        sig_samples * c / rate_hz,
+        "pairs",
+        dataset=ds,
+        sensors_est=est,
+        is_true=np.asarray(pool["is_true"], dtype=np.bool_)[order],
+    )
+
+
 def write_scene(
     scene: Scene,
     sensors_out: str | os.PathLike[str],
     tdoa_out: str | os.PathLike[str],
     truth_out: str | os.PathLike[str],
     *,
+    sensors_est_out: str | os.PathLike[str] | None = None,
     units: str = "z",
     speed_of_sound: float = SPEED_OF_SOUND_DEFAULT,
 ) -> list[Path]:
@@ -286,17 +556,33 @@ def write_scene(
     scene : Scene
     sensors_out, tdoa_out, truth_out : path
         Targets.
+    sensors_est_out : path, optional
+        Target of the perturbed sensors (``scene.sensors_est``, dataset d); required when the
+        scene has them, an error when it has none.
     units : {"z", "tau"}, default "z"
         TDOAs in metres, or in seconds with ``speed_of_sound`` (m/s).
 
     Returns
     -------
     list of Path
-        The three paths written.
+        The paths written.
+
+    Raises
+    ------
+    InputError
+        When ``sensors_est_out`` and ``scene.sensors_est`` are not both given or both absent.
     """
     from hyperfix.io import write_sensors, write_tdoa, write_truth
 
+    if (sensors_est_out is None) != (scene.sensors_est is None):
+        raise InputError(
+            "write_scene: sensors_est_out is needed exactly when the scene has perturbed sensors"
+        )
     write_sensors(sensors_out, scene.sensors)
     write_tdoa(tdoa_out, scene.tdoa, scene.sensors, units=units, speed_of_sound=speed_of_sound)
     write_truth(truth_out, scene.truth)
-    return [Path(sensors_out), Path(tdoa_out), Path(truth_out)]
+    out = [Path(sensors_out), Path(tdoa_out), Path(truth_out)]
+    if sensors_est_out is not None and scene.sensors_est is not None:
+        write_sensors(sensors_est_out, scene.sensors_est)
+        out.append(Path(sensors_est_out))
+    return out
