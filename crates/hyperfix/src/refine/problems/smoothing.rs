@@ -555,6 +555,8 @@ fn trusted_starts<const D: usize>(
     opts: &SmoothingOptions,
 ) -> Vec<Option<Point<D>>> {
     const SHARE: f64 = 0.15;
+    /// Starts farther than this many array radii are never trusted.
+    const FAR_START: f64 = 1e4;
     let t = opts.threshold / ctx.scale;
     (0..init.len())
         .into_par_iter()
@@ -568,6 +570,10 @@ fn trusted_starts<const D: usize>(
                 return Some(p);
             }
             let s = ctx.to_normalized(&p);
+            // Far beyond the array, range differences are rounding noise and match by chance.
+            if !(s.norm() < FAR_START) {
+                return None;
+            }
             let ranges: Vec<f64> = ctx.sensors.iter().map(|r| (r - s).norm()).collect();
             let inl = (g0..g1)
                 .filter(|&g| {
