@@ -51,6 +51,7 @@ def stats(pts: np.ndarray, truth: np.ndarray, method: str) -> dict[str, float]:
     for k, name in enumerate(("d1", "d2", "alpha")):
         out[f"{name}_mean"] = float(e[:, k].mean()) if len(e) else math.nan
         out[f"{name}_std"] = float(e[:, k].std()) if len(e) else math.nan
+        out[f"{name}_median_abs"] = float(np.median(np.abs(e[:, k]))) if len(e) else math.nan
     return out
 
 
@@ -80,19 +81,20 @@ def plot(res: dict[str, list[dict[str, float]]], out: Path, sigma: float) -> lis
     paths = []
     title = f"3 mics on a 2.3 m circle, 8 sources, {sigma * 1e3:g} ms noise"
     figs = (
-        ("fig3_distance", ("d1", "d2"), "distance error (m)"),
-        ("fig4_angle", ("alpha",), "alpha error (deg)"),
+        ("fig3_distance", ("d1", "d2"), "distance error (m)", (-2.0, 1.0)),
+        ("fig4_angle", ("alpha",), "alpha error (deg)", (-25.0, 25.0)),
     )
-    for name, keys, ylabel in figs:
+    for name, keys, ylabel, ylim in figs:
         fig, ax = plt.subplots(figsize=(7, 4.5))
-        for m, style in (("algebraic", "-o"), ("geometric", "--s")):
+        for j, (m, style) in enumerate((("algebraic", "-o"), ("geometric", "--s"))):
             rows = res[m]
-            R = [r["R"] for r in rows]
+            R = [r["R"] + 0.12 * j for r in rows]
             for key in keys:
                 mu = np.array([r[f"{key}_mean"] for r in rows])
                 sd = np.array([r[f"{key}_std"] for r in rows])
                 ax.errorbar(R, mu, yerr=sd, fmt=style, ms=4, capsize=3, label=f"{key} ({m}): mean ± std")
         ax.axhline(0, color="k", lw=0.5)
+        ax.set_ylim(*ylim)
         ax.set_xlabel("source distance R (m)")
         ax.set_ylabel(ylabel)
         ax.set_title(title)
@@ -138,13 +140,15 @@ def plot(res: dict[str, list[dict[str, float]]], out: Path, sigma: float) -> lis
 
 
 def table(res: dict[str, list[dict[str, float]]]) -> str:
-    lines = ["| R (m) | fit | d1 error mean ± std (m) | d2 error mean ± std (m) | alpha error mean ± std (°) | failures |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| R (m) | fit | d1 error mean ± std (m) | d2 error mean ± std (m) | alpha error mean ± std (°) "
+             "| median abs d1 error (m) | median abs alpha error (°) | failures |",
+             "|---|---|---|---|---|---|---|---|"]
     for ra, rg in zip(res["algebraic"], res["geometric"]):
         for m, r in (("algebraic", ra), ("geometric", rg)):
             lines.append(
                 f"| {r['R']:g} | {m} | {r['d1_mean']:+.3f} ± {r['d1_std']:.3f} | {r['d2_mean']:+.3f} ± {r['d2_std']:.3f} "
-                f"| {r['alpha_mean']:+.2f} ± {r['alpha_std']:.2f} | {100 * r['failure']:.1f} % |"
+                f"| {r['alpha_mean']:+.2f} ± {r['alpha_std']:.2f} | {r['d1_median_abs']:.3f} "
+                f"| {r['alpha_median_abs']:.2f} | {100 * r['failure']:.1f} % |"
             )
     lines += ["", "| noise (ms), R = 1000 m | fit | d1 error mean ± std (m) | alpha error mean ± std (°) | failures |",
               "|---|---|---|---|---|"]

@@ -41,6 +41,7 @@ impl Default for SelfCalOptions {
             loss: SELFCAL_LOSS_DEFAULT,
             lm: LmOptions {
                 max_iterations: 300,
+                cost_tolerance: 1e-10,
                 ..LmOptions::default()
             },
             speed: SpeedOfSound::default(),
@@ -393,6 +394,7 @@ pub fn refine_nearfield<const D: usize>(
         n_free_rx: 0,
     };
     let (x, _) = lm(&held, x, opts.loss, &opts.lm);
+    let mut iterations_extra = 0;
     let (mut xs, mut rep) = lm(&problem, x, opts.loss, &opts.lm);
     // A source started on the wrong range branch can hold the joint problem in a local minimum:
     // re-locate every source with the refined receivers, keep what lowers its own cost, refine
@@ -418,9 +420,24 @@ pub fn refine_nearfield<const D: usize>(
     }
     rep.initial_cost = initial_cost;
     rep.iterations = iterations;
+    if !rep.converged {
+        // LM can crawl along a flat direction (the range of a distant source) without meeting its
+        // tolerances: accept the point when a further burst of iterations leaves the cost
+        // stationary to STATIONARY relative.
+        let burst = LmOptions {
+            max_iterations: STATIONARY_BURST,
+            ..opts.lm
+        };
+        let (x4, rep4) = lm(&problem, xs.clone(), opts.loss, &burst);
+        let stationary = rep.cost - rep4.cost <= STATIONARY * rep.cost;
+        iterations_extra = rep4.iterations;
+        xs = x4;
+        rep.cost = rep4.cost;
+        rep.converged = rep4.converged || stationary;
+    }
     report.initial_cost = rep.initial_cost;
     report.cost = rep.cost;
-    report.iterations = rep.iterations;
+    report.iterations = rep.iterations + iterations_extra;
     if !rep.converged {
         report.status = Status::NoConvergence;
     }
@@ -451,5 +468,48 @@ pub fn refine_nearfield<const D: usize>(
         report.emission_times[j] = tref[j] + o / c;
     }
     report.residual_rms = (ss / cnt.max(1) as f64).sqrt();
+    // A refinement that went wrong must not look like one that worked: sources escaping to the
+    // far field's infinity, or residuals far beyond the loss scale, mean a wrong basin.
+    let centre = report
+        .receivers
+        .iter()
+        .fold(Point::<D>::zeros(), |a, p| a + p)
+        / n as f64;
+    let extent = report
+        .receivers
+        .iter()
+        .map(|p| (p - centre).norm())
+        .fold(0.0f64, f64::max)
+        .max(f64::MIN_POSITIVE);
+    let runaway = report
+        .sources
+        .iter()
+        .zip(&report.used)
+        .any(|(s, &u)| u && !((s - centre).norm() <= SOURCE_RUNAWAY * extent));
+    let scale = match opts.loss {
+        Loss::Huber(k) | Loss::Cauchy(k) | Loss::TruncatedL2(k) | Loss::TruncatedL1(k) => Some(k),
+        _ => None,
+    };
+    let poor = scale.is_some_and(|k| !(report.residual_rms <= RESIDUAL_FAIL * k));
+    if runaway
+        || poor
+        || !report
+            .receivers
+            .iter()
+            .all(|p| p.iter().all(|v| v.is_finite()))
+    {
+        report.status = Status::NoConvergence;
+    }
     Ok(report)
 }
+
+/// Iterations of the stationarity check after LM hit its limit.
+const STATIONARY_BURST: usize = 20;
+/// Relative cost change below which that burst counts the point as stationary.
+const STATIONARY: f64 = 1e-9;
+
+/// Sources farther than this many receiver-array radii from the array mean the refinement ran
+/// off (far-field sources are a limit the near-field model only approaches).
+const SOURCE_RUNAWAY: f64 = 1e3;
+/// Residual RMS beyond this many loss scales means the refinement sits in a wrong basin.
+const RESIDUAL_FAIL: f64 = 5.0;
