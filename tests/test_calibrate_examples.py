@@ -63,3 +63,14 @@ def test_pyramic_example(tmp_path: Path) -> None:
     assert r["gross_rejected"] == r["n_gross"] >= 4
     assert r["vs_manual"].rms < 0.005 and r["vs_calibrated"].rms < 0.002
     assert png.stat().st_size > 10_000
+
+
+def test_claps_end_to_end_fast() -> None:
+    ex = load("paper004_claps")
+    r = ex.main(["--claps", "12"])
+    assert r["with clocks: events"] == 12
+    # Clock-corrected onsets: the far field within the paper's 38 cm, the refinement within 5 cm.
+    assert r["with clocks: far-field mean error (m)"] < 0.38
+    assert r["with clocks: refined RMS error (m)"] < 0.05
+    # Without the clock correction (offsets up to 0.4 s, 300 ppm) the network is metres off.
+    assert r["without clocks: far-field mean error (m)"] > 1.0
