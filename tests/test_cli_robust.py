@@ -95,6 +95,26 @@ def test_locate_smooth_improves_the_median(cli, pool_dir: Path, ransac_file: Pat
     assert smoothed.median < 0.7 * plain.median, f"seed {SEED}: {plain.median} -> {smoothed.median}"
 
 
+def test_locate_smooth_gives_failed_frames_a_position(cli, pool_dir: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    base = args(pool_dir, "locate", "--sensors", "S.csv", "--tdoa", "M.csv", "--method", "ransac")
+    plain, smoothed = tmp_path / "E.csv", tmp_path / "E_s.csv"
+    # a strict acceptance rule fails some frames ...
+    assert cli(*base, "--min-inliers", "48", "--out", plain).code == 0
+    failed = ~read_estimates(plain).ok
+    assert 0 < failed.sum() < FRAMES - 20
+    # ... which the smoothed path then locates
+    r = cli(*base, "--min-inliers", "48", "--smooth", "--out", smoothed)
+    assert r.code == 0, r.err
+    assert f"({failed.sum()} without a start got a position from the path)" in r.out
+    ev = hyperfix.evaluate(read_estimates(smoothed), read_truth(pool_dir / "T.csv"))
+    assert ev.n_failed == 0 and ev.errors[failed].max() < 0.15, f"seed {SEED}"
+    # when nothing is located there is nothing to smooth: a warning, and the status rows
+    r = cli(*base, "--min-inliers", "67", "--smooth", "--out", smoothed)
+    assert r.code == 0 and "warning: no frame was located" in r.err
+    e = read_estimates(smoothed)
+    assert len(e) == FRAMES and set(e.status.tolist()) == {"no_consensus"}
+
+
 def test_smooth_command_fills_the_gaps_of_its_init(
     cli, pool_dir: Path, ransac_file: Path, tmp_path: Path
 ) -> None:  # type: ignore[no-untyped-def]

@@ -8,7 +8,9 @@ TDOA       ``frame,i,j,z[,score][,time]`` (``z`` in metres) or ``frame,i,j,tau[,
            (``tau`` in seconds); ``i``, ``j`` are sensor ids; rows sharing ``(frame, i, j)`` are
            competing hypotheses; ``time`` in seconds
 estimates  ``frame,x,y[,z],status,cost[,n_inliers][,sx,sy[,sz]]`` -- one row per frame; a failed
-           frame has empty coordinates and its status name says why
+           frame has empty coordinates and its status name says why; ``n_inliers`` is the
+           inlier count of a pool method (RANSAC, the random-start baselines) or of the
+           smoother, and the number of measurements used otherwise
 truth      ``frame,x,y[,z]``
 =========  ====================================================================================
 
@@ -704,7 +706,8 @@ def write_estimates(path: PathLike, estimates: LocateResult | EstimateTable) -> 
     path : str or PathLike
         Target (CSV, or ``.npz`` by suffix).
     estimates : LocateResult or EstimateTable
-        A :class:`LocateResult` is written with ``n_inliers = n_used``.
+        A :class:`LocateResult` is written with its ``n_inliers`` (the inliers of a pool method,
+        ``n_used`` for the others); a smoothed path via :meth:`SmoothResult.to_estimates`.
 
     Raises
     ------
