@@ -22,7 +22,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from hyperfix.locate import (
     SAMPLINGS,
     speed_of_sound,
 )
+
+if TYPE_CHECKING:
+    from hyperfix.results import SmoothResult
 
 __all__ = ["main"]
 
@@ -181,7 +184,7 @@ def _smooth_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _smooth_summary(sm: Any) -> str:
+def _smooth_summary(sm: SmoothResult) -> str:
     gaps = int(np.count_nonzero(~sm.had_start))
     conv = "converged" if sm.converged else "not converged"
     return (
