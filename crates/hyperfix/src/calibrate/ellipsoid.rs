@@ -591,7 +591,7 @@ pub fn fit_ellipse(points: &[[f64; 2]], opts: &EllipseOptions) -> Result<Triangl
                         Some(e) => [e[(0, 0)], e[(1, 1)], 2.0 * e[(0, 1)]],
                         None => nan3,
                     };
-                    if !(d1 > 0.0 && d2 > 0.0) || !det.is_finite() {
+                    if d1.is_nan() || d2.is_nan() || d1 <= 0.0 || d2 <= 0.0 || !det.is_finite() {
                         TriangleFit::failed(
                             Status::Degenerate,
                             "geometric fit collapsed",
@@ -915,8 +915,8 @@ mod tests {
         let f = fit_ellipsoid(&pts).unwrap();
         assert!(f.status.is_ok(), "{f:?}");
         let norm = |b: [f64; 3]| (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
-        for k in 0..3 {
-            assert!((f.distances[k] - norm(bl[k])).abs() < 1e-9);
+        for (k, b) in bl.iter().enumerate() {
+            assert!((f.distances[k] - norm(*b)).abs() < 1e-9);
         }
         let d01 = norm([
             bl[0][0] - bl[1][0],

@@ -21,6 +21,9 @@
 //! [`Arrivals`] table is `events × receivers`, row-major, `NaN` where a receiver did not hear an
 //! event.
 
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN along with the non-positive values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod clocksync;
 pub mod ellipsoid;
 pub mod farfield;

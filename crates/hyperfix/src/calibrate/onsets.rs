@@ -259,10 +259,10 @@ mod tests {
         let truth = [0.7312345, 1.9, 2.51, 3.4];
         for &t in &truth {
             let k0 = (t * fs) as usize;
-            for k in k0..k0 + 400 {
+            for (k, v) in x.iter_mut().enumerate().skip(k0).take(400) {
                 let dt = k as f64 / fs - t;
                 if dt >= 0.0 {
-                    x[k] += (-dt / 0.004).exp()
+                    *v += (-dt / 0.004).exp()
                         * (2.0 * std::f64::consts::PI * 1200.0 * dt + 0.5).cos()
                         * 0.8;
                 }
