@@ -24,7 +24,6 @@ import wave
 from pathlib import Path
 
 import numpy as np
-
 from hyperfix import calibrate as cal
 from hyperfix.cli_calibrate import main as cli
 from hyperfix.io import write_sensors
@@ -58,7 +57,7 @@ def make_scene(out: Path, claps: int, seed: int) -> np.ndarray:
         for e in range(claps):
             t_master = emit[e] + np.linalg.norm(src[e] - nodes[k]) / C
             t_node = rate[k] * t_master + offset[k]
-            i0 = int(math.ceil(t_node * FS))
+            i0 = math.ceil(t_node * FS)
             tt = np.arange(i0, i0 + 600) / FS - t_node
             amp = 0.5 * (45.0 / np.linalg.norm(src[e] - nodes[k]))
             x[i0:i0 + 600] += amp * np.exp(-tt / 0.002) * np.sin(2 * np.pi * 1800 * tt + 0.3)

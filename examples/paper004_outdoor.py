@@ -18,7 +18,6 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-
 from hyperfix import calibrate as cal
 
 C = 343.0

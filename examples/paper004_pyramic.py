@@ -20,7 +20,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-
 from hyperfix import calibrate as cal
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "pyramic"

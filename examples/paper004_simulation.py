@@ -19,7 +19,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-
 from hyperfix import calibrate as cal
 
 C = 343.0
@@ -140,8 +139,8 @@ def plot(res: dict[str, list[dict[str, float]]], out: Path, sigma: float) -> lis
 
 
 def table(res: dict[str, list[dict[str, float]]]) -> str:
-    lines = ["| R (m) | fit | d1 error mean ± std (m) | d2 error mean ± std (m) | alpha error mean ± std (°) "
-             "| median abs d1 error (m) | median abs alpha error (°) | failures |",
+    lines = [("| R (m) | fit | d1 error mean ± std (m) | d2 error mean ± std (m) | alpha error mean ± std (°) "
+             "| median abs d1 error (m) | median abs alpha error (°) | failures |"),
              "|---|---|---|---|---|---|---|---|"]
     for ra, rg in zip(res["algebraic"], res["geometric"]):
         for m, r in (("algebraic", ra), ("geometric", rg)):

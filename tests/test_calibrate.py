@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from hyperfix import InputError
 from hyperfix import calibrate as cal
 from hyperfix.cli_calibrate import main
@@ -127,7 +126,7 @@ def clap_recordings(tmp_path: Path, seed: int = 8) -> tuple[np.ndarray, np.ndarr
         for e in range(8):
             t = emit[e] + np.linalg.norm(src[e] - mics[k]) / C
             arrivals[e, k] = t
-            i0 = int(math.ceil(t * fs))
+            i0 = math.ceil(t * fs)
             tt = np.arange(i0, i0 + 800) / fs - t
             x[i0:i0 + 800] += 0.6 * np.exp(-tt / 0.003) * np.sin(2 * np.pi * 1500 * tt)
         p = tmp_path / f"m{k + 1}.wav"
@@ -137,7 +136,7 @@ def clap_recordings(tmp_path: Path, seed: int = 8) -> tuple[np.ndarray, np.ndarr
 
 
 def test_onsets_from_recordings_and_cli(tmp_path: Path) -> None:
-    mics, truth, paths = clap_recordings(tmp_path)
+    _mics, truth, paths = clap_recordings(tmp_path)
     out = tmp_path / "A.csv"
     assert main(["onsets", *map(str, paths), "--out", str(out), "--max-spread", "0.05"]) == 0
     tab = cal.read_arrivals(out)

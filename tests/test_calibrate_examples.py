@@ -35,8 +35,8 @@ def test_section_2_3_simulation_fast(tmp_path: Path) -> None:
         if row["R"] <= 3.0:
             # ... and a systematic under-estimation within the receiver perimeter.
             assert row["d1_mean"] < -0.05, row
-    far = [r for r in res["algebraic"] if r["R"] == 20.0][0]
-    near = [r for r in res["algebraic"] if r["R"] == 5.0][0]
+    far = next(r for r in res["algebraic"] if r["R"] == 20.0)
+    near = next(r for r in res["algebraic"] if r["R"] == 5.0)
     assert far["alpha_std"] < near["alpha_std"]
     # Stress test: 2 ms noise over-estimates the distances (the paper's "slight over-estimation").
     assert res["stress_algebraic"][-1]["d1_mean"] > 0.2

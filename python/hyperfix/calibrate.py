@@ -216,9 +216,9 @@ def read_arrivals(path: str | Path) -> ArrivalTable:
     ei = {e: k for k, e in enumerate(events)}
     ri = {r: k for k, r in enumerate(receivers)}
     times = np.full((len(events), len(receivers)), np.nan)
-    for e, r, tt in zip(ev.tolist(), rx.tolist(), t.tolist()):
-        times[ei[e], ri[r]] = tt
-    return ArrivalTable(events, receivers, times, source=name)
+    for event, receiver, tt in zip(ev.tolist(), rx.tolist(), t.tolist()):
+        times[ei[event], ri[receiver]] = tt
+    return ArrivalTable(tuple(events), tuple(receivers), times, source=name)
 
 
 def _natural_key(s: str) -> tuple[Any, ...]:
@@ -238,7 +238,11 @@ def write_arrivals(path: str | Path, table: ArrivalTable) -> None:
             if math.isfinite(t):
                 lines.append(f"{ev},{rx},{float(t)!r}")
     data = ("\n".join(lines) + "\n").encode()
-    atomic_write(path, lambda fh: fh.write(data))
+    atomic_write(path, lambda fh: _write_all(fh, data))
+
+
+def _write_all(fh: Any, data: bytes) -> None:
+    fh.write(data)
 
 
 def _times(arrivals: ArrivalTable | npt.ArrayLike) -> FloatArray:
@@ -934,7 +938,7 @@ def write_clocks(path: str | Path, clocks: Mapping[str, ClockFit]) -> None:
             f"{c.residual_rms!r},{c.status}"
         )
     data = ("\n".join(lines) + "\n").encode()
-    atomic_write(path, lambda fh: fh.write(data))
+    atomic_write(path, lambda fh: _write_all(fh, data))
 
 
 def read_clocks(path: str | Path) -> dict[str, ClockFit]:
@@ -1072,7 +1076,7 @@ def match_onsets(
             f"only {t.shape[0]} event(s) were heard by at least {min_receivers} receivers "
             f"({int(d['unmatched'])} onsets unmatched); the ellipse needs at least 3"
         )
-    return ArrivalTable([str(k + 1) for k in range(t.shape[0])], ids, t, source="matched onsets")
+    return ArrivalTable(tuple(str(k + 1) for k in range(t.shape[0])), tuple(ids), t, source="matched onsets")
 
 
 def read_wav(path: str | Path) -> tuple[FloatArray, float]:

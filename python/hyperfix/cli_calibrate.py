@@ -85,7 +85,7 @@ def _cmd_ellipse(args: argparse.Namespace) -> int:
         # Degenerate geometry is bad luck, not bad input: say so, write nothing, exit 1.
         print(f"hyperfix ellipse: no network ({status}): {note}", file=sys.stderr)
         return 1
-    write_sensors(args.out, SensorTable(list(arr.receivers), positions))
+    write_sensors(args.out, SensorTable(tuple(arr.receivers), positions))
     aligned = None
     if truth is not None:
         aligned = _against_truth(arr.receivers, positions, truth, net)
@@ -150,12 +150,13 @@ def _plot(args: argparse.Namespace, arr: Any, net: Any, positions: np.ndarray, a
         est, y = aligned[:, :dim], aligned[:, dim:]
         ax2.plot(y[:, 0], y[:, 1], "ks", mfc="none", ms=9, label="truth")
         ax2.plot(est[:, 0], est[:, 1], "r+", ms=10, label="estimated (after Procrustes)")
-        for k, r in enumerate(arr.receivers):
-            ax2.annotate(r, y[k, :2], xytext=(4, 4), textcoords="offset points", fontsize=8)
+        for i, r in enumerate(arr.receivers):
+            ax2.annotate(r, (float(y[i, 0]), float(y[i, 1])), xytext=(4, 4), textcoords="offset points", fontsize=8)
     else:
         ax2.plot(positions[:, 0], positions[:, 1], "r+", ms=10, label="estimated")
-        for k, r in enumerate(arr.receivers):
-            ax2.annotate(r, positions[k, :2], xytext=(4, 4), textcoords="offset points", fontsize=8)
+        for i, r in enumerate(arr.receivers):
+            ax2.annotate(r, (float(positions[i, 0]), float(positions[i, 1])), xytext=(4, 4),
+                         textcoords="offset points", fontsize=8)
     ax2.set_xlabel("x (m)")
     ax2.set_ylabel("y (m)")
     ax2.set_title("network" + (" against the truth" if aligned is not None else ""))
