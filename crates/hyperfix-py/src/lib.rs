@@ -9,6 +9,7 @@ mod calibrate;
 mod crb;
 mod errors;
 mod locate;
+mod robust;
 
 use pyo3::prelude::*;
 
@@ -41,6 +42,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(locate::average_tdoa, m)?)?;
     m.add_function(wrap_pyfunction!(locate::minimal_reference, m)?)?;
     m.add_function(wrap_pyfunction!(crb::crb, m)?)?;
+    m.add_function(wrap_pyfunction!(robust::smooth, m)?)?;
+    m.add_function(wrap_pyfunction!(robust::simulate_pool, m)?)?;
     m.add_function(wrap_pyfunction!(speed_of_sound, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::fit_ellipse_batch, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::fit_ellipsoid, m)?)?;

@@ -136,11 +136,17 @@ fn refine(p: &[f64; N], dp: &[f64; N], deg: usize, mut a: f64, mut b: f64) -> f6
             b = x;
         }
         let d = horner(dp, deg.saturating_sub(1), x);
-        let mut next = if d != 0.0 { x - fx / d } else { f64::NAN };
+        let step = if d != 0.0 { fx / d } else { f64::NAN };
+        // Converged: test before the bracket, or a step that lands exactly on the bracket end
+        // would be replaced by a bisection and the loop would ping-pong until its limit.
+        if step.abs() <= 1e-15 * (1.0 + x.abs()) {
+            return x - step;
+        }
+        let mut next = x - step;
         if !(next > a && next < b) {
             next = 0.5 * (a + b);
         }
-        if (next - x).abs() <= 1e-16 * (1.0 + x.abs()) || (b - a) <= 1e-16 * (1.0 + x.abs()) {
+        if (b - a) <= 1e-15 * (1.0 + x.abs()) {
             return next;
         }
         x = next;
@@ -168,8 +174,21 @@ pub fn real_roots_into(p: &[f64], out: &mut [f64; MAX_DEGREE]) -> usize {
     for v in c.iter_mut() {
         *v /= cmax;
     }
-    // Cauchy bound on the roots.
-    let bound = 1.0 + (0..deg).map(|k| (c[k] / c[deg]).abs()).fold(0.0, f64::max);
+    // Fujiwara's bound on the roots, 2 max |a_{n-k} / a_n|^(1/k): much tighter than Cauchy's, so
+    // fewer bisection steps. (Slightly enlarged so no root sits on the boundary.)
+    let bound = 2.0
+        * (1..=deg)
+            .map(|k| {
+                let r = (c[deg - k] / c[deg]).abs();
+                if k == deg {
+                    (r / 2.0).powf(1.0 / k as f64)
+                } else {
+                    r.powf(1.0 / k as f64)
+                }
+            })
+            .fold(0.0, f64::max)
+        * 1.000_001
+        + 1e-300;
     let mut dp = [0.0; N];
     for k in 1..=deg {
         dp[k - 1] = c[k] * k as f64;
@@ -260,7 +279,11 @@ mod tests {
                 &out[..n]
             );
             for (a, b) in out[..n].iter().zip(&reference) {
-                assert!((a - b).abs() < 1e-7 * (1.0 + b.abs()));
+                assert!(
+                    (a - b).abs() < 1e-7 * (1.0 + b.abs()),
+                    "{p:?}: {:?} vs {reference:?}",
+                    &out[..n]
+                );
             }
         }
     }
