@@ -13,7 +13,7 @@
 //!   source directions (affine structure from sound, then a metric upgrade); robust to outliers.
 //! * [`selfcal`]: beyond the paper, the near-field joint refinement of receivers, sources and
 //!   emission times with a robust loss, initialised from the far-field result (reference §6.3 D).
-//! * [`procrustes`]: rigid alignment (rotation, optional reflection, translation) for evaluation.
+//! * [`mod@procrustes`]: rigid alignment (rotation, optional reflection, translation) for evaluation.
 //! * [`clocksync`] and [`onsets`]: the measurement front of paper §3 and §3.1: clock offset and
 //!   drift from pings, onset times from sample arrays, and matching of onsets into events.
 //!

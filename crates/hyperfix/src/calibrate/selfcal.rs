@@ -4,7 +4,7 @@
 //! Model: `c t_ij = |r_i - s_j| + o_j` for receiver `i`, event `j`, with `o_j = c` times the
 //! emission time. Why this split from [`super::network`]: the far-field methods give receivers
 //! up to the plane-wave approximation; sources then follow by multilateration with the existing
-//! estimators ([`crate::locate`] with ML), and one Levenberg-Marquardt ([`crate::refine::lm`])
+//! estimators ([`crate::locate`] with ML), and one Levenberg-Marquardt ([`crate::refine::lm()`])
 //! over every unknown removes the far-field bias.
 //!
 //! Gauge: the problem is invariant under rigid motions (and a reflection), 3 dof in 2D and 6 in
