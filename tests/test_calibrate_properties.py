@@ -4,12 +4,11 @@ results are invariant under rigid motions of the scene and shifts of the time or
 from __future__ import annotations
 
 import numpy as np
+from hyperfix import InputError
+from hyperfix import calibrate as cal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-
-from hyperfix import InputError
-from hyperfix import calibrate as cal
 
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.floats(-1e3, 1e3)
 
