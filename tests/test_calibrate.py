@@ -240,3 +240,28 @@ def test_pyramic_real_tdoas() -> None:
     # Without the robust loss the outliers ruin it.
     raw = cal.farfield_calibrate(t, dim=3, speed_of_sound=data["sound_speed_mps"], outlier_sigmas=1e9)
     assert raw.status != "ok" or cal.procrustes(raw.receivers, manual).rms > 0.01
+
+
+def test_cli_ellipse_dim3_far_field(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from hyperfix.io import read_sensors, write_sensors
+    from hyperfix.results import SensorTable
+
+    rng = np.random.default_rng(12)
+    mics = 0.15 * rng.standard_normal((10, 3))
+    d = rng.standard_normal((40, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    t = 2.0 + np.arange(40)[:, None] - (d @ mics.T) / C + 2e-6 * rng.standard_normal((40, 10))
+    t[5, 3] += 3e-3  # one gross outlier
+    ids = tuple(f"m{k}" for k in range(10))
+    a = tmp_path / "A.csv"
+    cal.write_arrivals(a, cal.ArrivalTable(tuple(str(k) for k in range(40)), ids, t))
+    truth = tmp_path / "T.csv"
+    write_sensors(truth, SensorTable(ids, mics))
+    out = tmp_path / "pos.csv"
+    assert main(["ellipse", "--arrivals", str(a), "--dim", "3", "--out", str(out), "--truth", str(truth),
+                 "--plot", str(tmp_path / "p.png")]) == 0
+    assert "error after Procrustes" in capsys.readouterr().out
+    pos = read_sensors(out)
+    assert pos.positions.shape == (10, 3)
+    assert cal.procrustes(pos.positions, mics).rms < 2e-3
+    assert main(["ellipse", "--arrivals", str(a), "--dim", "3", "--refine", "--out", str(out)]) == 2
