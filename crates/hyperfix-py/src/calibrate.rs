@@ -200,7 +200,7 @@ fn selfcal_dict<'py, const D: usize>(
 
 /// A 2D network from an `(E, R)` arrival table (s, NaN = not heard).
 #[pyfunction]
-#[pyo3(signature = (times, *, method="algebraic", averaging="median", speed_of_sound=343.0,
+#[pyo3(signature = (times, *, method="geometric", averaging="median", speed_of_sound=343.0,
     implausible_margin=Some(cal::network::IMPLAUSIBLE_MARGIN_DEFAULT), refine=false, loss="huber",
     loss_scale=Some(0.15), max_iterations=300))]
 #[allow(clippy::too_many_arguments)]

@@ -101,7 +101,8 @@ impl FromStr for Averaging {
 /// Options of [`ellipse_network`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NetworkOptions {
-    /// The per-triplet fit.
+    /// The per-triplet fit (default: the geometric one, 2.5x more accurate than the paper's
+    /// regression on the outdoor scene; see docs/accuracy.md).
     pub ellipse: EllipseOptions,
     /// How a pair's estimates are combined.
     pub averaging: Averaging,
@@ -127,7 +128,7 @@ pub const IMPLAUSIBLE_RELATIVE: f64 = 0.2;
 impl Default for NetworkOptions {
     fn default() -> Self {
         NetworkOptions {
-            ellipse: EllipseOptions::default(),
+            ellipse: EllipseOptions::new(super::ellipsoid::EllipseMethod::Geometric),
             averaging: Averaging::Median,
             speed: SpeedOfSound::default(),
             implausible_margin: Some(IMPLAUSIBLE_MARGIN_DEFAULT),
