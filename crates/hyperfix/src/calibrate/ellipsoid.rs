@@ -798,6 +798,15 @@ mod tests {
     }
 
     #[test]
+    fn geometric_jacobian_matches_finite_differences() {
+        let pts = far_points([4.0, 0.0], [1.5, 3.0], 9, 0.05, 8);
+        let p = Geometric { pts: &pts };
+        let x = DVector::from_fn(12, |k, _| [3.9, 1.4, 3.1][k.min(2)] + k as f64 * 0.37);
+        let err = crate::calibrate::jacobian_error(&p, &x);
+        assert!(err < 1e-6, "{err}");
+    }
+
+    #[test]
     fn exact_far_field_recovers_triangle_for_every_method() {
         // Paper §3.2's indoor triangle: d_AB = 4.30, d_AC = 4.14, angle 48.6°.
         let alpha = 48.6f64.to_radians();

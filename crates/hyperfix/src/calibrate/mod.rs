@@ -165,3 +165,60 @@ impl Arrivals {
         }
     }
 }
+
+/// A test accumulator that records residuals and dense Jacobian rows, for finite-difference
+/// checks of the problems' Jacobians (PoseLib's `verify_jacobian`).
+#[cfg(test)]
+pub(crate) struct RecordingAccumulator {
+    pub n: usize,
+    pub residuals: Vec<f64>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+#[cfg(test)]
+impl crate::refine::Accumulator for RecordingAccumulator {
+    fn wants_jacobian(&self) -> bool {
+        true
+    }
+    fn add(&mut self, e: f64, cols: &[usize], vals: &[f64]) {
+        let mut row = vec![0.0; self.n];
+        for (c, v) in cols.iter().zip(vals) {
+            row[*c] += v;
+        }
+        self.residuals.push(e);
+        self.rows.push(row);
+    }
+}
+
+/// Max abs difference between the analytic Jacobian of `p` at `x` and central differences.
+#[cfg(test)]
+pub(crate) fn jacobian_error<P>(p: &P, x: &nalgebra::DVector<f64>) -> f64
+where
+    P: crate::refine::LeastSquaresProblem<Params = nalgebra::DVector<f64>>,
+{
+    let n = p.num_params();
+    let eval = |x: &nalgebra::DVector<f64>| {
+        let mut acc = RecordingAccumulator {
+            n,
+            residuals: Vec::new(),
+            rows: Vec::new(),
+        };
+        p.accumulate(x, &mut acc);
+        acc
+    };
+    let base = eval(x);
+    let h = 1e-6;
+    let mut worst = 0.0f64;
+    for k in 0..n {
+        let mut d = nalgebra::DVector::zeros(n);
+        d[k] = h;
+        let up = eval(&p.step(x, &d));
+        d[k] = -h;
+        let down = eval(&p.step(x, &d));
+        for r in 0..base.residuals.len() {
+            let fd = (up.residuals[r] - down.residuals[r]) / (2.0 * h);
+            worst = worst.max((fd - base.rows[r][k]).abs());
+        }
+    }
+    worst
+}

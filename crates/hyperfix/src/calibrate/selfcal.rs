@@ -513,3 +513,85 @@ const STATIONARY: f64 = 1e-9;
 const SOURCE_RUNAWAY: f64 = 1e3;
 /// Residual RMS beyond this many loss scales means the refinement sits in a wrong basin.
 const RESIDUAL_FAIL: f64 = 5.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibrate::jacobian_error;
+    use crate::synth::{frame_rng, normal};
+    use rand::RngExt;
+
+    fn scene(sigma: f64) -> (Vec<Point<2>>, Arrivals) {
+        let mut rng = frame_rng(77, 0);
+        let rx: Vec<Point<2>> = (0..7)
+            .map(|_| Point::<2>::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)))
+            .collect();
+        let mut t = Vec::new();
+        for k in 0..25 {
+            let th: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            let s = Point::<2>::new(10.0 + 30.0 * th.cos(), 10.0 + 30.0 * th.sin());
+            for r in &rx {
+                t.push(2.0 * k as f64 + (s - r).norm() / 343.0 + sigma * normal(&mut rng));
+            }
+        }
+        (rx, Arrivals::new(25, 7, t).unwrap())
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let (rx, arr) = scene(0.0);
+        let z: Vec<f64> = arr
+            .times()
+            .iter()
+            .map(|t| 343.0 * (t - arr.times()[0]))
+            .collect();
+        let used = vec![true; 25];
+        let mut col = vec![None; 14];
+        for (k, c) in col.iter_mut().enumerate().skip(3) {
+            *c = Some(k - 3);
+        }
+        let p = Problem::<2> {
+            z: &z,
+            n_rx: 7,
+            used: &used,
+            col,
+            n_free_rx: 11,
+        };
+        let mut rng = frame_rng(78, 0);
+        let x = DVector::from_fn(14 + 25 * 3, |k, _| {
+            if k < 14 {
+                rx[k / 2][k % 2]
+            } else {
+                40.0 * normal(&mut rng)
+            }
+        });
+        let err = jacobian_error(&p, &x);
+        // Residuals here are up to 17 km (absolute times times c): central differences with
+        // h = 1e-6 carry about 2e-16 * 1.7e4 / 1e-6 = 3e-6 of rounding.
+        assert!(err < 1e-5, "{err}");
+    }
+
+    #[test]
+    fn exact_data_from_a_perturbed_start_is_recovered_exactly() {
+        let (rx, arr) = scene(0.0);
+        let mut rng = frame_rng(79, 0);
+        let start: Vec<Point<2>> = rx
+            .iter()
+            .map(|p| p + Point::<2>::new(0.3 * normal(&mut rng), 0.3 * normal(&mut rng)))
+            .collect();
+        let opts = SelfCalOptions {
+            loss: Loss::L2,
+            ..SelfCalOptions::default()
+        };
+        let rep = refine_nearfield(&arr, &start, &opts).unwrap();
+        assert_eq!(rep.status, Status::Ok);
+        let al = procrustes(&rep.receivers, &rx, true, false).unwrap();
+        assert!(al.rms < 1e-6, "{}", al.rms);
+        assert!(rep.residual_rms < 1e-6);
+        // Emission times: 2 k seconds.
+        for (k, t) in rep.emission_times.iter().enumerate() {
+            assert!((t - 2.0 * k as f64).abs() < 1e-8, "{k}: {t}");
+        }
+        assert!(refine_nearfield(&arr, &start[..3], &opts).is_err());
+    }
+}
