@@ -99,11 +99,11 @@ def test_locate_smooth_gives_failed_frames_a_position(cli, pool_dir: Path, tmp_p
     base = args(pool_dir, "locate", "--sensors", "S.csv", "--tdoa", "M.csv", "--method", "ransac")
     plain, smoothed = tmp_path / "E.csv", tmp_path / "E_s.csv"
     # a strict acceptance rule fails some frames ...
-    assert cli(*base, "--min-inliers", "48", "--out", plain).code == 0
+    assert cli(*base, "--min-inliers", "40", "--out", plain).code == 0
     failed = ~read_estimates(plain).ok
     assert 0 < failed.sum() < FRAMES - 20
     # ... which the smoothed path then locates
-    r = cli(*base, "--min-inliers", "48", "--smooth", "--out", smoothed)
+    r = cli(*base, "--min-inliers", "40", "--smooth", "--out", smoothed)
     assert r.code == 0, r.err
     assert f"({failed.sum()} without a start got a position from the path)" in r.out
     ev = hyperfix.evaluate(read_estimates(smoothed), read_truth(pool_dir / "T.csv"))

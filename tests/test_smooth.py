@@ -122,8 +122,9 @@ def rigid_rms(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def test_refining_the_sensors_corrects_perturbed_microphones() -> None:
-    # dataset (d) along 24 s of path (10 frames/s), so the source covers the room
-    sc = hyperfix.simulate_pool(dataset="d", frames=240, frame_rate=10.0, seed=SEED + 22, mic_error=0.04)
+    # dataset (d) along 48 s of path (10 frames/s): the source must cover the room for the
+    # array geometry to be observable (24 s only halves the error)
+    sc = hyperfix.simulate_pool(dataset="d", frames=480, frame_rate=10.0, seed=SEED + 22, mic_error=0.04)
     given = sc.sensors_est
     assert given is not None
     rob = hyperfix.locate(given, sc.tdoa, method="ransac", threshold=0.1)
@@ -135,7 +136,7 @@ def test_refining_the_sensors_corrects_perturbed_microphones() -> None:
     # the refined array is much closer to the true one (up to the gauge: a rigid motion)
     before = rigid_rms(given.positions, sc.sensors.positions)
     after = rigid_rms(free.sensors.positions, sc.sensors.positions)
-    assert after < 0.5 * before, f"seed {SEED}: {before} -> {after}"
+    assert after < 0.25 * before, f"seed {SEED}: {before} -> {after}"
     # fixed sensors come back exactly as given
     np.testing.assert_array_equal(fixed.sensors.positions, given.positions)
     assert hyperfix.evaluate(free.to_estimates(), sc.truth).within >= 95.0

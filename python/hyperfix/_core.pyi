@@ -67,6 +67,7 @@ class _Smoothed(TypedDict):
     initial_cost: float
     iterations: int
     converged: bool
+    lam: float
 
 class _Pool(TypedDict):
     offsets: npt.NDArray[np.int64]
@@ -124,7 +125,8 @@ def smooth(
     init: npt.NDArray[np.float64],
     *,
     times: npt.NDArray[np.float64] | None = None,
-    lambda_: float = 1e3,
+    lambda_: float | None = None,
+    acceleration: float = 2.0,
     threshold: float = 0.05,
     refine_sensors: bool = False,
     max_iterations: int = 50,
@@ -176,7 +178,7 @@ def fit_ellipsoid(points: npt.NDArray[np.float64]) -> dict[str, Any]: ...
 def ellipse_network(
     times: npt.NDArray[np.float64],
     *,
-    method: str = "algebraic",
+    method: str = "geometric",
     averaging: str = "median",
     speed_of_sound: float = 343.0,
     implausible_margin: float | None = ...,

@@ -173,7 +173,7 @@ def _check_smooth_options(args: argparse.Namespace, needs: str | None) -> None:
 
 def _smooth_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     return {
-        "lam": LAMBDA_DEFAULT if args.lam is None else args.lam,
+        "lam": args.lam,
         "threshold": args.threshold,
         "refine_sensors": args.refine_sensors,
         "max_iterations": SMOOTH_ITERATIONS_DEFAULT
@@ -531,7 +531,8 @@ def _add_smooth_options(p: Any) -> None:
         type=float,
         default=None,
         metavar="L",
-        help=f"weight of the second-difference prior, >= 0 (default {LAMBDA_DEFAULT:g})",
+        help="weight of the second-difference prior, >= 0 (default: from the frame times and a typical "
+        f"acceleration of 2 m/s², or {LAMBDA_DEFAULT:g} when the TDOA file has no time column)",
     )
     p.add_argument(
         "--refine-sensors",

@@ -515,9 +515,10 @@ def _initial_path(
     return a
 
 
-def _frame_times(frames: TdoaTable, times: npt.ArrayLike | None) -> np.ndarray:
+def _frame_times(frames: TdoaTable, times: npt.ArrayLike | None) -> np.ndarray | None:
     """Frame times (s, strictly increasing): given, else the table's ``time`` column (a frame's
-    first row), else the frame labels."""
+    first row), else ``None`` (frame labels carry no time scale: the core then uses its default
+    prior weight and even spacing)."""
     if times is not None:
         t = as_float_array("times", times, 1)
         if t.shape != (frames.n_frames,):
@@ -527,7 +528,7 @@ def _frame_times(frames: TdoaTable, times: npt.ArrayLike | None) -> np.ndarray:
         t = np.ascontiguousarray(frames.time[frames.offsets[:-1]], dtype=np.float64)
         what = "the time column"
     else:
-        return np.ascontiguousarray(frames.labels, dtype=np.float64)
+        return None
     if t.size > 1:
         step = np.diff(t)
         if not (step > 0).all():
@@ -569,7 +570,8 @@ def smooth(
     init: LocateResult | EstimateTable | npt.ArrayLike,
     *,
     times: npt.ArrayLike | None = None,
-    lam: float = 1e3,
+    lam: float | None = None,
+    acceleration: float = 2.0,
     threshold: float = 0.05,
     refine_sensors: bool = False,
     max_iterations: int = 50,
@@ -598,9 +600,15 @@ def smooth(
         frame of ``frames``, all-NaN rows meaning no start.
     times : array_like, shape (F,), optional
         Frame times (s, strictly increasing). Default: the table's ``time`` column (each frame's
-        first row), else the frame labels.
-    lam : float, default 1e3
-        Weight of the second-difference prior (``>= 0``; both terms are in m²).
+        first row), else none (even spacing).
+    lam : float, optional
+        Weight of the second-difference prior (``>= 0``; both terms are in m²). Default: from
+        physics when frame times are known, ``lam = (sigma_z / (acceleration * dt²))²`` with
+        ``sigma_z = threshold / 3`` and ``dt`` the median frame spacing (algorithms.md §5.4), so
+        the same motion gets the same prior at any frame rate; without times, 1e3 (tuned for
+        about 100 frames/s). ``SmoothResult.lam`` reports the value used.
+    acceleration : float, default 2.0
+        Typical source acceleration (m/s², > 0) for the automatic ``lam``.
     threshold : float, default 0.05
         Truncation ``T`` of the data term (m, > 0): larger residuals are outliers.
     refine_sensors : bool, default False
@@ -646,9 +654,10 @@ def smooth(
     """
     if not isinstance(frames, TdoaTable):
         raise InputError(f"frames: expected a TdoaTable, got {type(frames).__name__}")
-    lam_ = as_float("lam", lam)
-    if lam_ < 0:
+    lam_ = None if lam is None else as_float("lam", lam)
+    if lam_ is not None and lam_ < 0:
         raise InputError(f"lam = {lam_}: must be >= 0")
+    accel = as_float("acceleration", acceleration, positive=True)
     thr = as_float("threshold", threshold, positive=True)
     if not isinstance(refine_sensors, (bool, np.bool_)):
         raise InputError(f"refine_sensors: expected a bool, got {refine_sensors!r}")
@@ -679,6 +688,7 @@ def smooth(
         start,
         times=t,
         lambda_=lam_,
+        acceleration=accel,
         threshold=thr,
         refine_sensors=bool(refine_sensors),
         max_iterations=iters,
@@ -705,7 +715,7 @@ def smooth(
         initial_cost=float(out["initial_cost"]),
         iterations=int(out["iterations"]),
         converged=bool(out["converged"]),
-        lam=lam_,
+        lam=float(out["lam"]),
         threshold=thr,
         refine_sensors=bool(refine_sensors),
     )

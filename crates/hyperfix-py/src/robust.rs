@@ -81,12 +81,13 @@ fn smooth_impl<'py, const D: usize>(
     d.set_item("initial_cost", out.report.initial_cost)?;
     d.set_item("iterations", out.report.iterations)?;
     d.set_item("converged", out.report.converged)?;
+    d.set_item("lam", out.report.lambda)?;
     Ok(d)
 }
 
 /// Smooth a whole path (paper 000 eq. 14). See `hyperfix.smooth`.
 #[pyfunction]
-#[pyo3(signature = (sensors, offsets, i, j, z, init, *, times=None, lambda_=1e3, threshold=0.05,
+#[pyo3(signature = (sensors, offsets, i, j, z, init, *, times=None, lambda_=None, acceleration=2.0, threshold=0.05,
     refine_sensors=false, max_iterations=50, min_start_inliers=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn smooth<'py>(
@@ -98,7 +99,8 @@ pub fn smooth<'py>(
     z: PyReadonlyArray1<'py, f64>,
     init: PyReadonlyArray2<'py, f64>,
     times: Option<PyReadonlyArray1<'py, f64>>,
-    lambda_: f64,
+    lambda_: Option<f64>,
+    acceleration: f64,
     threshold: f64,
     refine_sensors: bool,
     max_iterations: usize,
@@ -107,6 +109,7 @@ pub fn smooth<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = SmoothingOptions {
         lambda: lambda_,
+        acceleration,
         threshold,
         refine_sensors,
         max_iterations,

@@ -417,6 +417,11 @@ impl Frames {
             .map(|s| &s[self.offsets[k]..self.offsets[k + 1]])
     }
 
+    /// True when the frames carry scores.
+    pub fn has_scores(&self) -> bool {
+        self.scores.is_some()
+    }
+
     /// All measurements, flat.
     pub fn all_tdoas(&self) -> &[Tdoa] {
         &self.tdoas

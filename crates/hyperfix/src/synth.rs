@@ -169,6 +169,11 @@ impl PoolScene {
     }
 }
 
+/// An outlier must sit at least this many inlier sigmas from the true TDOA (closer GCC peaks merge).
+const OUTLIER_MIN_SEP_SIGMAS: f64 = 4.0;
+/// Draws of an outlier before the uniform fallback.
+const OUTLIER_TRIES: usize = 8;
+
 /// The six first-order image sources of `s` in the shoebox `[0, room]`.
 pub fn image_sources(s: &Point<3>, room: &[f64; 3]) -> [Point<3>; 6] {
     let mut out = [*s; 6];
@@ -204,24 +209,45 @@ pub fn pool_frame(
             let base = (sensors[i] - sensors[j]).norm();
             let has_true = rng.random_range(0.0..1.0) < scene.p_true;
             for k in 0..scene.hypotheses {
+                let z_true = Tdoa::predict(sensors, i, j, s);
                 let (z, score, is_true) = if k == 0 && has_true {
-                    let z = Tdoa::predict(sensors, i, j, s) + sigma * normal(rng);
-                    (z, rng.random_range(0.45..1.0), true)
-                } else if rng.random_range(0.0..1.0) < scene.echo_share {
-                    let w = rng.random_range(0..6);
-                    let img = &images[w];
-                    let z = match rng.random_range(0..3) {
-                        0 => (sensors[i] - img).norm() - (sensors[j] - img).norm(),
-                        1 => (sensors[i] - img).norm() - (sensors[j] - s).norm(),
-                        _ => (sensors[i] - s).norm() - (sensors[j] - img).norm(),
-                    } + sigma * normal(rng);
-                    (z.clamp(-base, base), rng.random_range(0.25..0.85), false)
-                } else {
                     (
-                        rng.random_range(-base..=base),
-                        rng.random_range(0.05..0.7),
-                        false,
+                        z_true + sigma * normal(rng),
+                        rng.random_range(0.45..1.0),
+                        true,
                     )
+                } else {
+                    // A GCC peak this close to the direct one would merge with it: such an echo
+                    // (e.g. off the wall a microphone sits on) is not a separate outlier, so draw
+                    // again, and fall back to a uniform value away from the truth.
+                    let mut draw = None;
+                    for _ in 0..OUTLIER_TRIES {
+                        let (z, sc) = if rng.random_range(0.0..1.0) < scene.echo_share {
+                            let img = &images[rng.random_range(0..6)];
+                            let z = match rng.random_range(0..3) {
+                                0 => (sensors[i] - img).norm() - (sensors[j] - img).norm(),
+                                1 => (sensors[i] - img).norm() - (sensors[j] - s).norm(),
+                                _ => (sensors[i] - s).norm() - (sensors[j] - img).norm(),
+                            } + sigma * normal(rng);
+                            (z.clamp(-base, base), rng.random_range(0.25..0.85))
+                        } else {
+                            (rng.random_range(-base..=base), rng.random_range(0.05..0.7))
+                        };
+                        if (z - z_true).abs() > OUTLIER_MIN_SEP_SIGMAS * sigma {
+                            draw = Some((z, sc));
+                            break;
+                        }
+                    }
+                    let (z, sc) = draw.unwrap_or_else(|| {
+                        let off = (OUTLIER_MIN_SEP_SIGMAS * sigma).min(base);
+                        let z = if z_true > 0.0 {
+                            z_true - off - rng.random_range(0.0..=(base + z_true - off).max(0.0))
+                        } else {
+                            z_true + off + rng.random_range(0.0..=(base - z_true - off).max(0.0))
+                        };
+                        (z.clamp(-base, base), rng.random_range(0.05..0.7))
+                    });
+                    (z, sc, false)
                 };
                 t.push(Tdoa::new(i, j, z));
                 sc.push(score);

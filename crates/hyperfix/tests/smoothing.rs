@@ -59,7 +59,7 @@ fn smoothing_beats_per_frame_ransac_and_fills_gaps() {
         &init,
         &SmoothingOptions {
             threshold: 3.0 * scene.sigma_m(),
-            lambda: 1e3,
+            lambda: Some(1e3),
             ..Default::default()
         },
     )
@@ -106,8 +106,9 @@ fn refining_sensors_repairs_perturbed_microphones() {
         &init,
         &SmoothingOptions {
             threshold: 0.3,
-            lambda: 1e3,
+            lambda: Some(1e3),
             refine_sensors: true,
+            acceleration: 2.0,
             max_iterations: 100,
             min_start_inliers: None,
         },

@@ -241,7 +241,24 @@ impl LocateOptions {
         }
     }
 
-    fn validate(&self, n_sensors: usize) -> Result<()> {
+    fn validate(&self, n_sensors: usize, has_scores: bool) -> Result<()> {
+        if self.method.uses_pool()
+            && self.ransac.sampling == crate::robust::Sampling::Prosac
+            && !has_scores
+        {
+            return Err(Error::invalid(
+                "sampling",
+                "prosac",
+                "PROSAC orders the pool by score: give scores or use uniform/auto",
+            ));
+        }
+        if self.ransac.min_iterations > self.ransac.max_iterations {
+            return Err(Error::invalid(
+                "min_iterations",
+                self.ransac.min_iterations,
+                "must not exceed the RANSAC max_iterations",
+            ));
+        }
         if let Some(r) = self.reference {
             if r >= n_sensors {
                 return Err(Error::invalid("reference", r, "not a sensor index"));
@@ -314,7 +331,7 @@ pub fn locate<const D: usize>(
     start: Option<Point<D>>,
 ) -> Result<Estimate<D>> {
     validate_tdoas(sensors.len(), tdoas)?;
-    opts.validate(sensors.len())?;
+    opts.validate(sensors.len(), scores.is_some())?;
     if let Some(s) = scores {
         if s.len() != tdoas.len() {
             return Err(Error::Shape {
@@ -345,7 +362,7 @@ pub fn locate_batch<const D: usize>(
     starts: Option<&[Point<D>]>,
 ) -> Result<Vec<Estimate<D>>> {
     validate_tdoas(sensors.len(), frames.all_tdoas())?;
-    opts.validate(sensors.len())?;
+    opts.validate(sensors.len(), frames.has_scores())?;
     if let Some(st) = starts {
         if st.len() != frames.len() {
             return Err(Error::Shape {

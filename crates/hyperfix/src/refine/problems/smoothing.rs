@@ -28,11 +28,24 @@ use faer::{Mat, Side};
 use nalgebra::SMatrix;
 use rayon::prelude::*;
 
+/// `λ` when neither a value nor frame times are given (tuned for ~100 frames/s).
+pub const LAMBDA_DEFAULT: f64 = 1e3;
+/// Typical acceleration (m/s²) of a hand-carried or walking source, for the automatic `λ`.
+pub const ACCELERATION_DEFAULT: f64 = 2.0;
+/// Bounds of the automatic `λ`.
+const LAMBDA_AUTO_RANGE: (f64, f64) = (1e-3, 1e6);
+
 /// Options of [`smooth_path`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SmoothingOptions {
     /// Weight `λ` of the second-difference prior (dimensionless: both terms are in m²).
-    pub lambda: f64,
+    /// `None` chooses it from physics (algorithms.md §5.4) when frame times are given:
+    /// `λ = (σ_z / (a dt²))²` with `σ_z = threshold / 3`, `a = acceleration` and `dt` the median
+    /// frame spacing — so the same motion gets the same prior at 10 or 100 frames/s; without
+    /// times, [`LAMBDA_DEFAULT`].
+    pub lambda: Option<f64>,
+    /// Typical source acceleration (m/s²) for the automatic `λ`.
+    pub acceleration: f64,
     /// Truncation `T` of the data term (m): residuals beyond it are outliers.
     pub threshold: f64,
     /// Refine the sensor positions too (gauge fixed on three well-spread sensors).
@@ -49,7 +62,8 @@ pub struct SmoothingOptions {
 impl Default for SmoothingOptions {
     fn default() -> Self {
         SmoothingOptions {
-            lambda: 1e3,
+            lambda: None,
+            acceleration: ACCELERATION_DEFAULT,
             threshold: 0.05,
             refine_sensors: false,
             max_iterations: 50,
@@ -69,6 +83,8 @@ pub struct SmoothingReport {
     pub cost: f64,
     /// A tolerance was met before the iteration limit.
     pub converged: bool,
+    /// The prior weight used.
+    pub lambda: f64,
 }
 
 /// The smoothed path.
@@ -588,6 +604,19 @@ fn trusted_starts<const D: usize>(
         .collect()
 }
 
+/// The prior weight in use (see [`SmoothingOptions::lambda`]).
+pub fn lambda_of(opts: &SmoothingOptions, times: Option<&[f64]>, median_dt2: f64) -> f64 {
+    match (opts.lambda, times) {
+        (Some(l), _) => l,
+        (None, Some(_)) => {
+            let sigma_z = opts.threshold / 3.0;
+            let sigma_a = opts.acceleration * median_dt2;
+            ((sigma_z / sigma_a).powi(2)).clamp(LAMBDA_AUTO_RANGE.0, LAMBDA_AUTO_RANGE.1)
+        }
+        (None, None) => LAMBDA_DEFAULT,
+    }
+}
+
 /// Linear interpolation (by frame time or index) of the frames without an initial position.
 fn fill_initial<const D: usize>(
     init: &[Option<Point<D>>],
@@ -664,11 +693,16 @@ pub fn smooth_path<const D: usize>(
             ));
         }
     }
-    if !(opts.lambda.is_finite() && opts.lambda >= 0.0) {
+    if let Some(l) = opts.lambda {
+        if !(l.is_finite() && l >= 0.0) {
+            return Err(Error::invalid("lambda", l, "must be finite and >= 0"));
+        }
+    }
+    if !(opts.acceleration.is_finite() && opts.acceleration > 0.0) {
         return Err(Error::invalid(
-            "lambda",
-            opts.lambda,
-            "must be finite and >= 0",
+            "acceleration",
+            opts.acceleration,
+            "must be finite and > 0 m/s²",
         ));
     }
     if !(opts.threshold.is_finite() && opts.threshold > 0.0) {
@@ -737,7 +771,7 @@ pub fn smooth_path<const D: usize>(
         layout: &layout,
         times,
         dt2: median_dt2,
-        lambda: opts.lambda,
+        lambda: lambda_of(opts, times, median_dt2),
         t2: (opts.threshold / ctx.scale).powi(2),
         t: opts.threshold / ctx.scale,
     };
@@ -753,6 +787,7 @@ pub fn smooth_path<const D: usize>(
         initial_cost: cost,
         cost,
         converged: false,
+        lambda: problem.lambda,
     };
     let mut symbolic_llt: Option<SymbolicLlt<usize>> = None;
     let mut mu = 1e-4;
@@ -829,6 +864,15 @@ pub fn smooth_path<const D: usize>(
     report.cost = cost * ctx.scale * ctx.scale;
     report.initial_cost *= ctx.scale * ctx.scale;
     // inliers of the final path
+    let sensors_out = if opts.refine_sensors {
+        state
+            .r
+            .iter()
+            .map(|p| ctx.to_metres(&from_gauge(p)))
+            .collect()
+    } else {
+        sensors.positions().to_vec()
+    };
     let inliers: Vec<Vec<usize>> = (0..n)
         .into_par_iter()
         .map(|k| {
@@ -849,11 +893,7 @@ pub fn smooth_path<const D: usize>(
             .iter()
             .map(|p| ctx.to_metres(&from_gauge(p)))
             .collect(),
-        sensors: state
-            .r
-            .iter()
-            .map(|p| ctx.to_metres(&from_gauge(p)))
-            .collect(),
+        sensors: sensors_out,
         inliers,
         report,
     })
