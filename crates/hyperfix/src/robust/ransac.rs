@@ -143,6 +143,31 @@ pub fn needed_iterations(confidence: f64, eps: f64, s: usize) -> usize {
     }
 }
 
+/// Smallest prefix of the quality order (as a share of the data) on which PROSAC's termination
+/// may rely: a short prefix of strong peaks could otherwise vouch for an echo's consensus.
+const PROSAC_MIN_PREFIX_SHARE: f64 = 0.5;
+
+/// PROSAC's termination (Chum & Matas 2005, the maximality criterion): with `I_k` inliers among
+/// the `k` best-ranked data, a sample drawn from that prefix is all-inlier with probability
+/// about `(I_k / k)^s`; the iterations needed are the minimum over prefixes of at least
+/// [`PROSAC_MIN_PREFIX_SHARE`] of the data.
+fn prosac_needed(rank: &[usize], inl: &[usize], n: usize, s: usize, confidence: f64) -> usize {
+    let mut in_prefix = vec![0usize; n + 1];
+    for &d in inl {
+        in_prefix[rank[d] + 1] += 1;
+    }
+    let mut best = usize::MAX;
+    let mut count = 0;
+    let k0 = ((PROSAC_MIN_PREFIX_SHARE * n as f64).ceil() as usize).max(s);
+    for k in 1..=n {
+        count += in_prefix[k];
+        if k >= k0 {
+            best = best.min(needed_iterations(confidence, count as f64 / k as f64, s));
+        }
+    }
+    best
+}
+
 /// RANSAC over `problem`. Deterministic for a given `opt.seed`.
 pub fn ransac<P: RobustProblem>(
     problem: &P,
@@ -165,6 +190,17 @@ pub fn ransac<P: RobustProblem>(
     }
     let groups = group_ranges(problem);
     let mut rng: Rng = frame_rng(opt.seed, 0);
+    // PROSAC's termination needs each datum's rank in the quality order.
+    let rank: Option<Vec<usize>> = match (&opt.sampling, &quality_order) {
+        (Sampling::Uniform, _) | (_, None) => None,
+        (_, Some(order)) => {
+            let mut r = vec![0; n];
+            for (k, &d) in order.iter().enumerate() {
+                r[d] = k;
+            }
+            Some(r)
+        }
+    };
     let mut sampler: Box<dyn Sampler> = match (opt.sampling, quality_order) {
         (Sampling::Uniform, _) | (Sampling::Auto, None) | (Sampling::Prosac, None) => {
             Box::new(UniformSampler::new(n, s))
@@ -219,6 +255,10 @@ pub fn ransac<P: RobustProblem>(
             if n_in > best_n {
                 best_n = n_in;
                 needed = needed_iterations(opt.confidence, n_in as f64 / n as f64, s);
+                if let Some(rank) = &rank {
+                    inliers(&res, &groups, opt.threshold, &mut inl);
+                    needed = needed.min(prosac_needed(rank, &inl, n, s, opt.confidence));
+                }
             }
         }
     }
