@@ -21,6 +21,10 @@ import numpy as np
 
 from hyperfix import _core
 
+#: The one-hypothesis-per-pair methods of the Foundation issue (the pool methods have their own
+#: benchmark, benches/bench_ransac.py).
+CLASSICAL = ("spherical", "srls", "chan-ho", "plane", "minimal", "ml")
+
 ROOM12 = np.array(
     [
         [0.0, 0.0, 0.0], [4.0, 0.0, 0.2], [4.0, 4.6, 0.0], [0.0, 4.6, 0.3],
@@ -91,7 +95,7 @@ def main(argv: list[str] | None = None) -> None:
 
     print("| method | 1 core (frames/s) | 2 cores (frames/s) | 2 / 1 cores | 1 core / baseline | median error (mm) |")
     print("|---|---|---|---|---|---|")
-    for method in _core.METHODS:
+    for method in CLASSICAL:
         fps = {}
         for threads in (1, 2):
             best = np.inf
