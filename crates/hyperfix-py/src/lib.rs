@@ -5,6 +5,7 @@
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod arrays;
+mod audio;
 mod calibrate;
 mod crb;
 mod errors;
@@ -45,6 +46,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(robust::smooth, m)?)?;
     m.add_function(wrap_pyfunction!(robust::simulate_pool, m)?)?;
     m.add_function(wrap_pyfunction!(speed_of_sound, m)?)?;
+    m.add_class::<audio::GccStream>()?;
+    m.add_function(wrap_pyfunction!(audio::geometric_lag_bounds_py, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::fit_ellipse_batch, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::fit_ellipsoid, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::ellipse_network, m)?)?;
