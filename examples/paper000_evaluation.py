@@ -83,31 +83,55 @@ def threshold(name: str, mic_error: float) -> float:
 
 
 def grid_vote(mics: np.ndarray, pool: dict, frames: np.ndarray, t: float, step: float = 0.1) -> np.ndarray:
-    """A careful numpy/scipy baseline: vote over a 10 cm grid of the room (one vote per pair),
-    take the best cell, then scipy's robust least squares on the candidates near it."""
+    """A careful numpy/scipy baseline: vote over a grid of the room (one vote per pair, the
+    tolerance widened by how much a TDOA can change within a cell), refine the vote on a 4x finer
+    grid around the winner, then scipy's robust least squares on each pair's candidate nearest
+    the winner's prediction."""
     from scipy.optimize import least_squares
 
-    g = np.stack(np.meshgrid(*[np.arange(-0.2, L + 0.2 + 1e-9, step) for L in ROOM], indexing="ij"), -1).reshape(-1, 3)
-    dist = np.linalg.norm(g[:, None, :] - mics[None, :, :], axis=2)
+    def grid(lo: np.ndarray, hi: np.ndarray, h: float) -> np.ndarray:
+        axes = [np.arange(a, b + 1e-9, h) for a, b in zip(lo, hi)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+    coarse = grid(np.full(3, -0.2), np.array(ROOM) + 0.2, step)
+    dist_coarse = np.linalg.norm(coarse[:, None, :] - mics[None, :, :], axis=2)
     out = np.full((len(frames), 3), np.nan)
     off, I, J, Z = pool["offsets"], pool["i"], pool["j"], pool["z"]
+    m = len(mics)
+
+    def votes(dist: np.ndarray, i: np.ndarray, j: np.ndarray, z: np.ndarray, tol: float) -> np.ndarray:
+        hit = np.abs((dist[:, i] - dist[:, j]) - z[None, :]) < tol
+        pair = i * m + j
+        _, inv = np.unique(pair, return_inverse=True)
+        per_pair = np.zeros((len(dist), inv.max() + 1), dtype=bool)
+        for col in range(inv.max() + 1):
+            per_pair[:, col] = hit[:, inv == col].any(axis=1)
+        return per_pair.sum(axis=1)
+
     for n, k in enumerate(frames):
         sl = slice(off[k], off[k + 1])
         i, j, z = I[sl], J[sl], Z[sl]
         if len(z) < 3:
             continue
-        pred = dist[:, i] - dist[:, j]
-        hit = np.abs(pred - z[None, :]) < max(t, step)
-        pair = i * len(mics) + j
-        votes = np.zeros(len(g))
+        # a TDOA changes by at most 2 |ds| inside a cell of half-diagonal step * sqrt(3) / 2
+        s0 = coarse[np.argmax(votes(dist_coarse, i, j, z, t + np.sqrt(3) * step))]
+        fine = grid(s0 - step, s0 + step, step / 4)
+        dist_fine = np.linalg.norm(fine[:, None, :] - mics[None, :, :], axis=2)
+        s1 = fine[np.argmax(votes(dist_fine, i, j, z, t + np.sqrt(3) * step / 4))]
+        # one candidate per pair: the nearest to the vote's prediction
+        pred = np.linalg.norm(mics[i] - s1, axis=1) - np.linalg.norm(mics[j] - s1, axis=1)
+        e = np.abs(z - pred)
+        pair = i * m + j
+        keep = np.zeros(len(z), dtype=bool)
         for p in np.unique(pair):
-            votes += hit[:, pair == p].any(axis=1)
-        s0 = g[np.argmax(votes)]
+            idx = np.flatnonzero(pair == p)
+            keep[idx[np.argmin(e[idx])]] = True
+        ii, jj, zz = i[keep], j[keep], z[keep]
 
         def res(s: np.ndarray) -> np.ndarray:
-            return z - (np.linalg.norm(mics[i] - s, axis=1) - np.linalg.norm(mics[j] - s, axis=1))
+            return zz - (np.linalg.norm(mics[ii] - s, axis=1) - np.linalg.norm(mics[jj] - s, axis=1))
 
-        out[n] = least_squares(res, s0, loss="soft_l1", f_scale=t).x
+        out[n] = least_squares(res, s1, loss="soft_l1", f_scale=t).x
     return out
 
 
