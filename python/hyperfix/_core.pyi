@@ -239,3 +239,47 @@ def detect_onsets(
 def match_onsets(
     onsets: list[npt.NDArray[np.float64]], max_spread_s: float, *, min_receivers: int = 3
 ) -> dict[str, Any]: ...
+
+# audio (issue 4)
+class GccStream:
+    def __init__(
+        self,
+        n_channels: int,
+        fs: float,
+        i: npt.NDArray[np.int64],
+        j: npt.NDArray[np.int64],
+        max_lag: npt.NDArray[np.int64],
+        *,
+        window_len: int = 2048,
+        hop: int = 1000,
+        window: str = "hann",
+        fft_len: int | None = None,
+        epsilon: float = 1e-12,
+        band: tuple[float, float] | None = None,
+        peaks: int = 4,
+        min_separation: int = 3,
+        min_score: float | None = None,
+        interpolation: str = "parabolic",
+        silence_rms: float = 1e-6,
+        clip_level: float = 0.999,
+        threads: int | None = None,
+    ) -> None: ...
+    def push(self, block: npt.NDArray[np.float32]) -> dict[str, Any]: ...
+    def report(self) -> dict[str, Any]: ...
+    @property
+    def fft_len(self) -> int: ...
+    @property
+    def max_lags(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def buffered(self) -> int: ...
+    def n_frames(self, n_samples: int) -> int: ...
+    def frame_time(self, k: int) -> float: ...
+
+def geometric_lag_bounds_py(
+    sensors: npt.NDArray[np.float64],
+    i: npt.NDArray[np.int64],
+    j: npt.NDArray[np.int64],
+    fs: float,
+    c: float,
+    margin: int,
+) -> npt.NDArray[np.int64]: ...

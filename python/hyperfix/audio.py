@@ -1,0 +1,694 @@
+"""Pools of putative TDOAs from recordings: GCC-PHAT per microphone pair and frame (paper 000 §II, §VI-A).
+
+The recordings are read in blocks with :mod:`soundfile` (WAV, FLAC, anything libsndfile reads)
+and pushed into the Rust core's streaming GCC-PHAT (``hyperfix._core.GccStream``), which computes
+one real FFT per channel and frame, PHAT-whitens it, and keeps the K strongest local maxima of
+every pair's correlation within the pair's lag bound, in parallel across frames with the GIL
+released. Memory is bounded by the block size: a one-hour 12-channel 96 kHz recording never sits
+in memory (see docs/benchmarks.md for the measured peak).
+
+Input is one multichannel file, or one file per microphone (or any mix): the channels of the
+files, in order, form one recording. Their sample rates and lengths must agree. Channel ``k`` is
+sensor ``k`` of the sensor table unless ``channels`` maps each sensor to a channel.
+
+Sign: a candidate of pair ``(i, j)`` at lag ``k`` samples is ``z = c k / fs = ||r_i - s|| -
+||r_j - s||`` (m), positive when the sound reaches ``i`` later.
+
+Checks: unreadable or truncated files, mismatched sample rates or lengths, fewer channels than
+sensors and a lag bound larger than the window are :class:`hyperfix.InputError`; clipped channels
+(samples at full scale) and silent channels (frames without signal, whose pairs get no
+candidates) are warnings in :attr:`PoolReport.warnings`, not errors.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Self
+
+import numpy as np
+import numpy.typing as npt
+
+from hyperfix import _core
+from hyperfix._core import SPEED_OF_SOUND_DEFAULT, InputError
+from hyperfix.results import SensorTable, TdoaTable, as_float, as_int
+
+__all__ = [
+    "AudioWarning",
+    "GccSettings",
+    "PoolReport",
+    "Recording",
+    "open_recording",
+    "read_recording",
+    "tdoa_pool",
+    "write_pool_stream",
+]
+
+#: Paper 000's GCC-PHAT parameters (96 kHz): window, hop, lag bound (samples), peaks per pair.
+WINDOW_DEFAULT = 2048
+HOP_DEFAULT = 1000
+MAX_LAG_PAPER = 800
+PEAKS_DEFAULT = 4
+#: Smallest distance between two peaks of one pair (samples): skips the PHAT side lobes.
+MIN_SEPARATION_DEFAULT = 3
+#: Margin (samples) added to the geometric lag bound ``||r_i - r_j|| fs / c``.
+LAG_MARGIN_DEFAULT = 8
+#: Samples per block read from the files (per channel), about 2 s at 96 kHz.
+BLOCK_SAMPLES_DEFAULT = 1 << 18
+#: Full-scale level at which a sample counts as clipped.
+CLIP_LEVEL_DEFAULT = 0.999
+#: Frame RMS (full scale 1) below which a channel is silent in that frame: -120 dBFS.
+SILENCE_RMS_DEFAULT = 1e-6
+#: Progress bars are drawn (with ``progress="auto"``) for recordings longer than this (s).
+PROGRESS_MIN_SECONDS = 10.0
+WINDOWS = ("hann", "hamming", "blackman", "rectangular")
+
+
+class AudioWarning(UserWarning):
+    """A recording is usable but suspicious (clipped or silent channels)."""
+
+
+def _soundfile() -> Any:
+    try:
+        import soundfile
+    except ImportError as e:  # pragma: no cover - a declared dependency
+        raise InputError(f"reading audio needs the soundfile package ({e})") from None
+    return soundfile
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One synchronised recording made of one or more audio files (metadata only, nothing read).
+
+    Attributes
+    ----------
+    paths : tuple of Path
+        The files; their channels, in order, are the recording's channels.
+    sample_rate : float
+        Common sample rate (Hz).
+    n_samples : int
+        Common length (samples per channel).
+    file_channels : tuple of int
+        Channels of each file.
+    """
+
+    paths: tuple[Path, ...]
+    sample_rate: float
+    n_samples: int
+    file_channels: tuple[int, ...]
+
+    @property
+    def n_channels(self) -> int:
+        """Total channels."""
+        return int(sum(self.file_channels))
+
+    @property
+    def duration(self) -> float:
+        """Length in seconds."""
+        return self.n_samples / self.sample_rate
+
+    def __repr__(self) -> str:
+        files = ", ".join(p.name for p in self.paths[:3]) + (", ..." if len(self.paths) > 3 else "")
+        return (
+            f"Recording({self.n_channels} channels, {self.sample_rate:g} Hz, {self.duration:.3f} s "
+            f"from {files})"
+        )
+
+
+def open_recording(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> Recording:
+    """Check that the files can be read together and return their common format.
+
+    Parameters
+    ----------
+    paths : path or sequence of paths
+        One multichannel file, or one file per microphone (any mix).
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    InputError
+        A missing or unreadable file, or files whose sample rates or lengths differ (the message
+        names both files and the values).
+    """
+    sf = _soundfile()
+    items = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
+    if not items:
+        raise InputError("no audio file given")
+    infos = []
+    for p in items:
+        path = Path(p)
+        if not path.is_file():
+            raise InputError(f"{path}: no such audio file")
+        try:
+            info = sf.info(str(path))
+        except _read_errors(sf) as e:
+            raise InputError(f"{path}: cannot read audio ({_reason(e)})") from None
+        if info.frames <= 0 or info.channels <= 0:
+            raise InputError(f"{path}: no audio samples (frames = {info.frames}, channels = {info.channels})")
+        infos.append((path, info))
+    first, i0 = infos[0]
+    for path, info in infos[1:]:
+        if info.samplerate != i0.samplerate:
+            raise InputError(
+                f"sample rates differ: {first} has {i0.samplerate} Hz but {path} has {info.samplerate} Hz"
+            )
+        if info.frames != i0.frames:
+            raise InputError(
+                f"lengths differ: {first} has {i0.frames} samples but {path} has {info.frames} "
+                "(synchronised recordings must have the same length)"
+            )
+    return Recording(
+        tuple(p for p, _ in infos),
+        float(i0.samplerate),
+        int(i0.frames),
+        tuple(int(info.channels) for _, info in infos),
+    )
+
+
+def _read_errors(sf: Any) -> tuple[type[BaseException], ...]:
+    """What soundfile raises on a file it cannot read (libsndfile's errors, I/O errors)."""
+    return (sf.SoundFileError, RuntimeError, OSError, ValueError, EOFError)
+
+
+def _reason(e: BaseException) -> str:
+    text = str(e).strip() or type(e).__name__
+    return text.splitlines()[0]
+
+
+def _channel_map(rec: Recording, n_sensors: int, channels: Sequence[int] | None) -> np.ndarray:
+    """Channel index of every sensor (sensor ``k`` reads channel ``out[k]``)."""
+    if channels is None:
+        if rec.n_channels < n_sensors:
+            raise InputError(
+                f"fewer channels than sensors: the recording has {rec.n_channels} channels "
+                f"({', '.join(p.name for p in rec.paths)}) but there are {n_sensors} sensors; "
+                "give one channel per sensor (or --channels)"
+            )
+        return np.arange(n_sensors, dtype=np.int64)
+    ch = np.asarray(list(channels))
+    if ch.ndim != 1 or ch.shape[0] != n_sensors or ch.dtype.kind not in "iu":
+        raise InputError(
+            f"channels: expected {n_sensors} channel indices (one per sensor), got {list(channels)!r}"
+        )
+    bad = np.flatnonzero((ch < 0) | (ch >= rec.n_channels))
+    if bad.size:
+        k = int(bad[0])
+        raise InputError(f"channels[{k}] = {int(ch[k])}: the recording has channels 0..{rec.n_channels - 1}")
+    vals, counts = np.unique(ch, return_counts=True)
+    if (counts > 1).any():
+        raise InputError(f"channels: channel {int(vals[counts > 1][0])} is mapped to two sensors")
+    return ch.astype(np.int64)
+
+
+class _BlockReader:
+    """Reads the recording's channels block by block, checking that every file delivers."""
+
+    def __init__(self, rec: Recording, columns: np.ndarray):
+        sf = _soundfile()
+        self.rec = rec
+        self.columns = columns
+        self.files: list[Any] = []
+        try:
+            for p in rec.paths:
+                self.files.append(sf.SoundFile(str(p)))
+        except _read_errors(sf) as e:
+            self.close()
+            raise InputError(f"{p}: cannot open audio ({_reason(e)})") from None
+        self.read = 0
+
+    def close(self) -> None:
+        for f in self.files:
+            f.close()
+        self.files = []
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def next_block(self, n: int) -> np.ndarray | None:
+        """Up to ``n`` samples of the mapped channels, (samples, sensors) float32 C-contiguous."""
+        want = min(n, self.rec.n_samples - self.read)
+        if want <= 0:
+            return None
+        parts = []
+        for f, p in zip(self.files, self.rec.paths):
+            try:
+                x = f.read(want, dtype="float32", always_2d=True)
+            except _read_errors(_soundfile()) as e:
+                raise InputError(
+                    f"{p}: cannot read samples {self.read}..{self.read + want} ({_reason(e)}): "
+                    "the file is damaged or truncated"
+                ) from None
+            if x.shape[0] != want:
+                raise InputError(
+                    f"{p}: truncated: the header announces {self.rec.n_samples} samples but only "
+                    f"{self.read + x.shape[0]} could be read"
+                )
+            parts.append(x)
+        block = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+        self.read += want
+        if self.columns.shape[0] == block.shape[1] and (self.columns == np.arange(block.shape[1])).all():
+            return np.ascontiguousarray(block)
+        return np.ascontiguousarray(block[:, self.columns])
+
+
+def read_recording(
+    paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+) -> tuple[npt.NDArray[np.float32], float]:
+    """Read a whole (short) recording into memory: ``(samples, channels)`` float32 and the rate.
+
+    Raises
+    ------
+    InputError
+        As :func:`open_recording`, or a truncated file.
+    """
+    rec = open_recording(paths)
+    with _BlockReader(rec, np.arange(rec.n_channels)) as r:
+        block = r.next_block(rec.n_samples)
+    assert block is not None
+    return block, rec.sample_rate
+
+
+@dataclass(frozen=True)
+class GccSettings:
+    """GCC-PHAT parameters; the defaults are paper 000's (96 kHz).
+
+    Attributes
+    ----------
+    window : int
+        Frame length (samples), 2048.
+    hop : int
+        Distance between frame starts (samples), 1000. Frame ``k`` covers samples
+        ``[k hop, k hop + window)``; its time is the centre, ``(k hop + window / 2) / fs``.
+    max_lag : int or "auto"
+        Lag bound (samples) of every pair, or ``"auto"``: ``ceil(||r_i - r_j|| fs / c) +
+        lag_margin`` per pair from the sensor positions. Must be smaller than ``window``.
+    lag_margin : int
+        Samples added to the geometric bound, 8.
+    peaks : int
+        Candidates (strongest local maxima) per pair and frame, 4.
+    min_separation : int
+        Smallest distance between two candidates of a pair (samples), 3.
+    taper : {"hann", "hamming", "blackman", "rectangular"}
+        Frame window, Hann.
+    band : (float, float), optional
+        Keep only the frequencies in ``[lo, hi]`` Hz.
+    min_score : float, optional
+        Drop candidates whose PHAT score is below this.
+    interpolation : {"parabolic", "gaussian", "none"}
+        Sub-sample refinement of the peaks.
+    """
+
+    window: int = WINDOW_DEFAULT
+    hop: int = HOP_DEFAULT
+    max_lag: int | str = "auto"
+    lag_margin: int = LAG_MARGIN_DEFAULT
+    peaks: int = PEAKS_DEFAULT
+    min_separation: int = MIN_SEPARATION_DEFAULT
+    taper: str = "hann"
+    band: tuple[float, float] | None = None
+    min_score: float | None = None
+    interpolation: str = "parabolic"
+
+    def __post_init__(self) -> None:
+        as_int("window", self.window, minimum=4)
+        as_int("hop", self.hop, minimum=1)
+        as_int("peaks", self.peaks, minimum=1)
+        as_int("min_separation", self.min_separation, minimum=1)
+        as_int("lag_margin", self.lag_margin, minimum=0)
+        if self.max_lag != "auto":
+            lag = as_int("max_lag", self.max_lag, minimum=0)
+            if lag >= self.window:
+                raise InputError(
+                    f"max_lag = {lag} samples is not smaller than the window ({self.window} samples): "
+                    "a lag bound larger than the window sees no overlap; raise the window or lower the lag"
+                )
+        if self.taper not in WINDOWS:
+            raise InputError(f"unknown window taper {self.taper!r} (allowed: {', '.join(WINDOWS)})")
+        if self.interpolation not in ("parabolic", "gaussian", "none"):
+            raise InputError(
+                f"unknown interpolation {self.interpolation!r} (allowed: parabolic, gaussian, none)"
+            )
+        if self.band is not None:
+            lo, hi = (as_float("band", v) for v in self.band)
+            if not (0 <= lo < hi):
+                raise InputError(f"band = {self.band}: expected 0 <= lo < hi (Hz)")
+        if self.min_score is not None:
+            as_float("min_score", self.min_score)
+
+
+@dataclass(frozen=True)
+class PoolReport:
+    """What :func:`tdoa_pool` saw and did.
+
+    Attributes
+    ----------
+    recording : Recording
+    n_frames : int
+        Frames computed (also those without candidates).
+    n_candidates : int
+        Rows of the pool.
+    frame_times : ndarray, shape (n_frames,)
+        Centre time (s) of every frame (only when the pool was kept in memory; else empty).
+    fft_len : int
+    max_lags : ndarray of int, shape (P,)
+        Lag bound of every pair (samples).
+    clipped, silent_frames : ndarray of int, shape (N,)
+        Per sensor: samples at full scale, frames without signal.
+    rms : ndarray of float, shape (N,)
+        Per sensor RMS over the recording (full scale 1).
+    seconds : float
+        Wall time of the whole computation (reading included).
+    warnings : tuple of str
+        Clipping and silence warnings, one line each.
+    """
+
+    recording: Recording
+    n_frames: int
+    n_candidates: int
+    frame_times: np.ndarray
+    fft_len: int
+    max_lags: np.ndarray
+    clipped: np.ndarray
+    silent_frames: np.ndarray
+    rms: np.ndarray
+    seconds: float
+    warnings: tuple[str, ...] = field(default=())
+
+    @property
+    def realtime_factor(self) -> float:
+        """Recording duration over wall time."""
+        return self.recording.duration / self.seconds if self.seconds > 0 else math.inf
+
+    def __repr__(self) -> str:
+        return (
+            f"PoolReport({self.n_frames} frames, {self.n_candidates} candidates, "
+            f"{self.realtime_factor:.1f}x real time, {len(self.warnings)} warnings)"
+        )
+
+
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.triu_indices(n, 1)
+    return i.astype(np.int64), j.astype(np.int64)
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool, stream: IO[str]):
+        self.total, self.enabled, self.stream = max(total, 1), enabled, stream
+        self.t0 = time.perf_counter()
+        self.last = -1.0
+
+    def update(self, done: int, fs: float) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.last < 0.2 and done < self.total:
+            return
+        self.last = now
+        frac = min(done / self.total, 1.0)
+        width = 30
+        bar = "#" * int(width * frac) + "-" * (width - int(width * frac))
+        elapsed = now - self.t0
+        speed = (done / fs) / elapsed if elapsed > 0 else 0.0
+        self.stream.write(
+            f"\rgcc-phat [{bar}] {100 * frac:5.1f}% {done / fs:8.1f} / {self.total / fs:.1f} s audio, "
+            f"{speed:5.1f}x real time"
+        )
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def tdoa_pool(
+    paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+    sensors: SensorTable,
+    *,
+    settings: GccSettings | None = None,
+    channels: Sequence[int] | None = None,
+    speed_of_sound: float = SPEED_OF_SOUND_DEFAULT,
+    block_samples: int = BLOCK_SAMPLES_DEFAULT,
+    threads: int | None = None,
+    progress: bool | str = "auto",
+    sink: Callable[[TdoaTable], None] | None = None,
+    warn: bool = True,
+    clip_level: float = CLIP_LEVEL_DEFAULT,
+    silence_rms: float = SILENCE_RMS_DEFAULT,
+) -> tuple[TdoaTable | None, PoolReport]:
+    """GCC-PHAT pools of every sensor pair and frame of a recording, read in blocks.
+
+    Parameters
+    ----------
+    paths : path or sequence of paths
+        One multichannel file or one file per microphone (see :func:`open_recording`).
+    sensors : SensorTable
+        Microphone positions (m); pairs are every ``i < j`` of its rows.
+    settings : GccSettings, optional
+        GCC-PHAT parameters (default paper 000's, with the geometric lag bound).
+    channels : sequence of int, optional
+        Channel of every sensor (sensor ``k`` is channel ``channels[k]``); default channel ``k``.
+    speed_of_sound : float
+        c (m/s) for ``z = c lag / fs`` and the geometric lag bound.
+    block_samples : int
+        Samples per channel read at a time (memory is about ``block_samples x channels x 8``
+        bytes).
+    threads : int, optional
+        Worker threads of the core (default: all cores).
+    progress : bool or "auto"
+        Draw a progress bar on stderr; ``"auto"``: when stderr is a terminal and the recording is
+        longer than 10 s.
+    sink : callable, optional
+        Receives the pool of every block as a :class:`TdoaTable` (for streaming writes); the pool
+        is then not kept and the first return value is None.
+    warn : bool
+        Also issue the report's warnings as :class:`AudioWarning`.
+    clip_level, silence_rms : float
+        Full-scale level of a clipped sample; frame RMS below which a channel is silent.
+
+    Returns
+    -------
+    pool : TdoaTable or None
+        ``frame, i, j, z, score, time``: up to ``peaks`` rows per pair and frame (``i < j``
+        sensor rows, ``z`` in metres, ``score`` the PHAT peak value, ``time`` the frame centre in
+        seconds). None with a ``sink``.
+    report : PoolReport
+
+    Raises
+    ------
+    InputError
+        Unreadable or truncated audio, mismatched sample rates or lengths, fewer channels than
+        sensors, a bad mapping, a lag bound not smaller than the window, bad settings.
+
+    Examples
+    --------
+    >>> import numpy as np, soundfile as sf, tempfile, os, hyperfix
+    >>> from hyperfix.audio import tdoa_pool, GccSettings
+    >>> rng = np.random.default_rng(0)
+    >>> s = rng.standard_normal(20_000)
+    >>> x = np.stack([s[40:19_040], s[0:19_000], s[15:19_015]], axis=1) * 0.1  # t_0 - t_1 = -40
+    >>> d = tempfile.mkdtemp(); sf.write(os.path.join(d, "rec.wav"), x, 96_000, subtype="FLOAT")
+    >>> mics = hyperfix.SensorTable.from_positions([[0, 0, 0], [0.5, 0, 0], [0, 0.5, 0]])
+    >>> pool, rep = tdoa_pool(os.path.join(d, "rec.wav"), mics, settings=GccSettings(peaks=1))
+    >>> rep.n_frames, len(pool)
+    (17, 51)
+    >>> lag = pool.z[(pool.i == 0) & (pool.j == 1)] * 96_000 / 343.0
+    >>> bool(np.all(np.abs(lag + 40) < 0.2))
+    True
+    """
+    t0 = time.perf_counter()
+    if not isinstance(sensors, SensorTable):
+        raise InputError(f"sensors: expected a SensorTable, got {type(sensors).__name__}")
+    st = settings if settings is not None else GccSettings()
+    c = as_float("speed_of_sound", speed_of_sound, positive=True)
+    block = as_int("block_samples", block_samples, minimum=1)
+    rec = open_recording(paths)
+    n = len(sensors)
+    if n < 2:
+        raise InputError("sensors: GCC-PHAT needs at least 2 sensors")
+    columns = _channel_map(rec, n, channels)
+    fs = rec.sample_rate
+    i, j = _pairs(n)
+    if st.max_lag == "auto":
+        lags = _core.geometric_lag_bounds_py(sensors.positions, i, j, fs, c, st.lag_margin)
+        worst = int(np.argmax(lags))
+        if lags[worst] >= st.window:
+            raise InputError(
+                f"the lag bound of sensors {sensors.ids[i[worst]]} and {sensors.ids[j[worst]]} "
+                f"({lags[worst]} samples: {np.linalg.norm(sensors.positions[i[worst]] - sensors.positions[j[worst]]):.3f} m "
+                f"at {fs:g} Hz) is not smaller than the window ({st.window} samples): a lag bound "
+                "larger than the window sees no overlap; raise --window or give --max-lag"
+            )
+    else:
+        lags = np.full(i.shape[0], int(st.max_lag), dtype=np.int64)
+    stream = _core.GccStream(
+        n,
+        fs,
+        i,
+        j,
+        np.asarray(lags, dtype=np.int64),
+        window_len=st.window,
+        hop=st.hop,
+        window=st.taper,
+        band=st.band,
+        peaks=st.peaks,
+        min_separation=st.min_separation,
+        min_score=st.min_score,
+        interpolation=st.interpolation,
+        silence_rms=silence_rms,
+        clip_level=clip_level,
+        threads=threads,
+    )
+    n_frames_total = int(stream.n_frames(rec.n_samples))
+    if n_frames_total == 0:
+        raise InputError(
+            f"{rec.paths[0]}: the recording ({rec.n_samples} samples) is shorter than one window "
+            f"({st.window} samples)"
+        )
+    show = (
+        bool(progress)
+        if progress != "auto"
+        else (sys.stderr.isatty() and rec.duration > PROGRESS_MIN_SECONDS)
+    )
+    bar = _Progress(rec.n_samples, show, sys.stderr)
+    parts: list[dict[str, np.ndarray]] = []
+    hop, half = st.hop, st.window / 2
+    k_per_pair = (i, j)
+    try:
+        with _BlockReader(rec, columns) as reader:
+            while (x := reader.next_block(block)) is not None:
+                out = stream.push(x)
+                if out["frame"].size:
+                    pair = out["pair"]
+                    frame = out["frame"]
+                    table = {
+                        "frame": frame,
+                        "i": k_per_pair[0][pair],
+                        "j": k_per_pair[1][pair],
+                        "z": out["lag"] * (c / fs),
+                        "score": out["score"],
+                        "time": (frame * hop + half) / fs,
+                    }
+                    if sink is not None:
+                        sink(TdoaTable(**table))
+                    else:
+                        parts.append(table)
+                bar.update(reader.read, fs)
+    finally:
+        bar.close()
+    rep = stream.report()
+    pool = None
+    if sink is None:
+        cols = {
+            k: (np.concatenate([p[k] for p in parts]) if parts else np.zeros(0, dtype=dt))
+            for k, dt in (
+                ("frame", np.int64),
+                ("i", np.int64),
+                ("j", np.int64),
+                ("z", float),
+                ("score", float),
+                ("time", float),
+            )
+        }
+        pool = TdoaTable(**cols)
+    msgs = _warnings(sensors, rep, int(rep["frames"]), rec.n_samples, clip_level)
+    if warn:
+        for m in msgs:
+            warnings.warn(m, AudioWarning, stacklevel=2)
+    report = PoolReport(
+        recording=rec,
+        n_frames=int(rep["frames"]),
+        n_candidates=int(rep["candidates"]),
+        frame_times=(np.arange(int(rep["frames"])) * hop + half) / fs if sink is None else np.zeros(0),
+        fft_len=int(stream.fft_len),
+        max_lags=np.asarray(stream.max_lags),
+        clipped=np.asarray(rep["clipped"]),
+        silent_frames=np.asarray(rep["silent_frames"]),
+        rms=np.asarray(rep["rms"]),
+        seconds=time.perf_counter() - t0,
+        warnings=tuple(msgs),
+    )
+    return pool, report
+
+
+def _warnings(
+    sensors: SensorTable, rep: dict[str, Any], n_frames: int, n_samples: int, clip: float
+) -> list[str]:
+    out = []
+    for k, sid in enumerate(sensors.ids):
+        clipped = int(rep["clipped"][k])
+        if clipped:
+            out.append(
+                f"sensor {sid}: {clipped} samples ({100 * clipped / n_samples:.3g} %) at or beyond "
+                f"{clip:g} of full scale: the channel is clipped, its TDOAs may be biased"
+            )
+        silent = int(rep["silent_frames"][k])
+        if silent == n_frames:
+            out.append(f"sensor {sid}: silent in every frame: its pairs have no candidates")
+        elif silent:
+            out.append(
+                f"sensor {sid}: silent in {silent} of {n_frames} frames: its pairs have no candidates there"
+            )
+    return out
+
+
+def write_pool_stream(
+    path: str | os.PathLike[str],
+    paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+    sensors: SensorTable,
+    **kwargs: Any,
+) -> PoolReport:
+    """:func:`tdoa_pool` written straight to a CSV file block by block (bounded memory).
+
+    The file (``frame,i,j,z,score,time`` with sensor ids) is written to a temporary file and
+    renamed at the end, so a failure leaves nothing behind. ``.gz`` compresses. Other keywords
+    go to :func:`tdoa_pool`.
+
+    Raises
+    ------
+    InputError
+        As :func:`tdoa_pool`.
+    """
+    import gzip
+
+    from hyperfix.io import atomic_write
+
+    ids = np.array(sensors.ids, dtype=object) if isinstance(sensors, SensorTable) else None
+    box: dict[str, PoolReport] = {}
+
+    def write(fh: IO[bytes]) -> None:
+        out: IO[bytes] = (
+            gzip.GzipFile(fileobj=fh, mode="wb", compresslevel=3) if os.fspath(path).endswith(".gz") else fh
+        )
+        out.write(b"frame,i,j,z,score,time\n")
+
+        def sink(t: TdoaTable) -> None:
+            assert ids is not None
+            import pandas as pd
+
+            df = pd.DataFrame(
+                {"frame": t.frame, "i": ids[t.i], "j": ids[t.j], "z": t.z, "score": t.score, "time": t.time}
+            )
+            out.write(
+                df.to_csv(index=False, header=False, lineterminator="\n", float_format="%.10g").encode()
+            )
+
+        _, rep = tdoa_pool(paths, sensors, sink=sink, **kwargs)
+        if out is not fh:
+            out.close()
+        box["report"] = rep
+
+    atomic_write(path, write)
+    return box["report"]

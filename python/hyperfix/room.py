@@ -1,0 +1,380 @@
+"""Reverberant recordings of a moving (or stepping) source in a shoebox room, with pyroomacoustics.
+
+For tests, examples and the demo: the 12 microphones of paper 000 (a 4.0 x 4.6 x 1.5 m volume)
+placed in a slightly larger shoebox room, a broadband (white noise) source on a smooth path, a
+reverberation time ``rt60`` and sensor noise at ``snr_db``.
+
+How a moving source is rendered: the source signal is cut into pieces of ``2 u`` samples with
+Hann cross-fades that sum to one (``u`` = ``update_s`` of audio, 20 ms by default); piece ``m``
+is convolved with the room impulse responses of the source position at its centre time. The
+responses are pyroomacoustics' image-source model up to ``early_order`` reflections, cut at the
+time ``t_cut = early_order * min(room) / c`` before which no higher-order image arrives; the part
+after ``t_cut`` (the late, diffuse tail) comes from one full-order response (the order that
+:func:`pyroomacoustics.inverse_sabine` gives for ``rt60``) at the centre of the path and is
+applied to the whole signal at once. So the direct path and every early reflection follow the
+source exactly, the decay matches ``rt60``, and a 10 s 12-channel 96 kHz scene takes seconds
+instead of the hour that full-order responses every 20 ms would.
+
+The truth of GCC frame ``k`` (window ``W``, hop ``h``) is the source position at the emission
+time of the sound heard at the frame centre: ``t_k = (k h + W / 2) / fs`` minus the mean
+propagation time to the microphones.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from hyperfix._core import SPEED_OF_SOUND_DEFAULT, InputError
+from hyperfix.results import SensorTable, TruthTable, as_float, as_int
+from hyperfix.simulate import room12
+
+__all__ = ["MIC_OFFSET", "ROOM_DEFAULT", "RoomScene", "simulate_room", "write_room"]
+
+#: The shoebox (m) around paper 000's 4.0 x 4.6 x 1.5 m microphone volume.
+ROOM_DEFAULT = (4.6, 5.2, 2.5)
+#: Where the microphone volume's corner sits in the room (m).
+MIC_OFFSET = (0.3, 0.3, 0.5)
+#: Image-source order of the per-position (early) responses.
+EARLY_ORDER_DEFAULT = 10
+#: Audio between two source positions of a moving source (s).
+UPDATE_S_DEFAULT = 0.02
+#: Peak level of the written recordings (full scale 1).
+PEAK_LEVEL = 0.5
+PATHS = ("moving", "static")
+#: Absorption corrections after Sabine's first guess, and the RT60 tolerance that stops them.
+RT60_CORRECTIONS = 2
+RT60_TOLERANCE = 0.05
+
+
+def _measure_rt60(pra: Any, h: np.ndarray, fs: float) -> float:
+    """Median RT60 (s) of the responses ``h`` (mics x taps), Schroeder integration."""
+    try:
+        return float(np.median([pra.experimental.measure_rt60(h[k], fs=fs) for k in range(h.shape[0])]))
+    except (ValueError, IndexError, FloatingPointError):  # pragma: no cover - measurement only
+        return float("nan")
+
+
+def _pra() -> Any:
+    try:
+        import pyroomacoustics
+    except ImportError as e:  # pragma: no cover - a declared dependency of the demo and tests
+        raise InputError(
+            f"room simulation needs pyroomacoustics (pip install pyroomacoustics): {e}"
+        ) from None
+    return pyroomacoustics
+
+
+@dataclass(frozen=True, eq=False)
+class RoomScene:
+    """A simulated recording: signals, microphones and the source's truth.
+
+    Attributes
+    ----------
+    signals : ndarray of float32, shape (samples, microphones)
+        The recording (peak at :data:`PEAK_LEVEL` of full scale).
+    fs : float
+        Sample rate (Hz).
+    sensors : SensorTable
+        Microphones ``m01``, ``m02``, ... (m).
+    source_times : ndarray, shape (M,)
+        Times (s) of the source positions.
+    source_positions : ndarray, shape (M, 3)
+        Source position at each time (m).
+    room : tuple of float
+        The shoebox (m).
+    rt60, snr_db : float
+        Reverberation time (s) asked for and sensor SNR (dB).
+    rt60_measured : float
+        RT60 (s) measured on the tail response (Schroeder integration, pyroomacoustics).
+    seed : int
+    """
+
+    signals: npt.NDArray[np.float32]
+    fs: float
+    sensors: SensorTable
+    source_times: np.ndarray
+    source_positions: np.ndarray
+    room: tuple[float, float, float]
+    rt60: float
+    snr_db: float
+    rt60_measured: float
+    seed: int
+    speed_of_sound: float = SPEED_OF_SOUND_DEFAULT
+
+    @property
+    def duration(self) -> float:
+        """Length (s)."""
+        return self.signals.shape[0] / self.fs
+
+    def position_at(self, t: npt.ArrayLike) -> np.ndarray:
+        """Source position (m) at times ``t`` (s), linearly interpolated, shape (len(t), 3)."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.column_stack(
+            [np.interp(tt, self.source_times, self.source_positions[:, a]) for a in range(3)]
+        )
+
+    def truth(self, *, window: int = 2048, hop: int = 1000) -> TruthTable:
+        """Truth of every GCC frame (window, hop in samples): the position at the emission time
+        of the sound heard at the frame centre."""
+        n = self.signals.shape[0]
+        if n < window:
+            return TruthTable(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
+        k = np.arange((n - window) // hop + 1)
+        t = (k * hop + window / 2) / self.fs
+        p = self.position_at(t)
+        for _ in range(2):
+            delay = np.linalg.norm(p[:, None, :] - self.sensors.positions[None], axis=2).mean(axis=1)
+            p = self.position_at(t - delay / self.speed_of_sound)
+        return TruthTable(k, p)
+
+    def __repr__(self) -> str:
+        x, y, z = self.room
+        return (
+            f"RoomScene({self.signals.shape[1]} microphones, {self.duration:.2f} s at {self.fs:g} Hz, "
+            f"room {x} x {y} x {z} m, RT60 {self.rt60:g} s (measured {self.rt60_measured:.2f} s), "
+            f"SNR {self.snr_db:g} dB, seed {self.seed})"
+        )
+
+
+def default_microphones() -> np.ndarray:
+    """Paper 000's 12 microphones (:func:`hyperfix.simulate.room12`) moved into :data:`ROOM_DEFAULT`."""
+    return room12() + np.asarray(MIC_OFFSET)
+
+
+def _moving_path(times: np.ndarray, lo: np.ndarray, hi: np.ndarray, speed: float) -> np.ndarray:
+    """A smooth Lissajous walk in the box [lo, hi] at a typical speed (m/s)."""
+    c, a = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    # angular rates in fixed ratios, scaled so that the RMS speed is `speed`
+    w = np.array([0.9, 0.6, 1.3])
+    rms_speed = float(np.sqrt(0.5 * np.sum((a * w) ** 2)))
+    scale = speed / max(rms_speed, 1e-12)
+    u = times[:, None] * scale * w[None, :]
+    phase = np.array([0.3, 1.1, 2.0])
+    out: np.ndarray = c + a * np.sin(u + phase)
+    return out
+
+
+def simulate_room(
+    *,
+    duration: float = 6.0,
+    fs: float = 96_000.0,
+    rt60: float = 0.4,
+    snr_db: float = 20.0,
+    room: Sequence[float] = ROOM_DEFAULT,
+    microphones: npt.ArrayLike | None = None,
+    path: str = "moving",
+    positions: npt.ArrayLike | None = None,
+    speed: float = 0.8,
+    early_order: int = EARLY_ORDER_DEFAULT,
+    update_s: float = UPDATE_S_DEFAULT,
+    speed_of_sound: float = SPEED_OF_SOUND_DEFAULT,
+    seed: int = 0,
+) -> RoomScene:
+    """Render a reverberant multichannel recording of a broadband source.
+
+    Parameters
+    ----------
+    duration : float
+        Length (s).
+    fs : float
+        Sample rate (Hz).
+    rt60 : float
+        Reverberation time (s); the wall absorption and the tail's image order come from
+        Sabine's formula (:func:`pyroomacoustics.inverse_sabine`).
+    snr_db : float
+        Sensor SNR: independent white noise per microphone at this level below the mean
+        microphone signal power.
+    room : (float, float, float)
+        The shoebox (m).
+    microphones : array_like, shape (N, 3), optional
+        Microphone positions (m), inside the room; default :func:`default_microphones`.
+    path : {"moving", "static"}
+        ``moving``: a smooth walk inside the microphones' bounding box at about ``speed`` m/s;
+        ``static``: the source stays at each row of ``positions`` for an equal share of the time.
+    positions : array_like, shape (K, 3), optional
+        The static positions (m) (default: three points in the microphones' box).
+    speed : float
+        Mean speed (m/s) of the moving source.
+    early_order : int
+        Image-source order of the per-position responses (see the module docstring).
+    update_s : float
+        Audio between two positions of the moving source (s).
+    speed_of_sound : float
+        m/s (pyroomacoustics' c is set to it).
+    seed : int
+        Seed of the source signal and the sensor noise.
+
+    Returns
+    -------
+    RoomScene
+
+    Raises
+    ------
+    InputError
+        On bad values, microphones or positions outside the room.
+    """
+    pra = _pra()
+    from scipy.signal import fftconvolve
+
+    dur = as_float("duration", duration, positive=True)
+    rate = as_float("fs", fs, positive=True)
+    t60 = as_float("rt60", rt60, positive=True)
+    snr = as_float("snr_db", snr_db)
+    c = as_float("speed_of_sound", speed_of_sound, positive=True)
+    order = as_int("early_order", early_order, minimum=0)
+    upd = as_float("update_s", update_s, positive=True)
+    seed_ = as_int("seed", seed, minimum=0)
+    dims = np.asarray(room, dtype=float)
+    if dims.shape != (3,) or not np.isfinite(dims).all() or (dims <= 0).any():
+        raise InputError(f"room: expected three positive sizes (m), got {room!r}")
+    mics = default_microphones() if microphones is None else np.asarray(microphones, dtype=float)
+    if mics.ndim != 2 or mics.shape[1] != 3 or mics.shape[0] < 2:
+        raise InputError(f"microphones: expected shape (N, 3) with N >= 2, got {mics.shape}")
+    if ((mics <= 0) | (mics >= dims)).any():
+        raise InputError("microphones: every microphone must be strictly inside the room")
+    if path not in PATHS:
+        raise InputError(f"unknown path {path!r} (allowed: {', '.join(PATHS)})")
+    n = round(dur * rate)
+    lo, hi = mics.min(axis=0), mics.max(axis=0)
+    inner_lo, inner_hi = lo + 0.15 * (hi - lo), hi - 0.15 * (hi - lo)
+    u = max(round(upd * rate), 1)
+    n_pos = n // u + 2
+    times = np.arange(n_pos) * u / rate
+    if path == "moving":
+        src = _moving_path(times, inner_lo, inner_hi, as_float("speed", speed, positive=True))
+    else:
+        pts = (
+            np.array([inner_lo + f * (inner_hi - inner_lo) for f in (0.2, 0.7, 0.45)])
+            if positions is None
+            else np.asarray(positions, dtype=float)
+        )
+        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 1:
+            raise InputError(f"positions: expected shape (K, 3), got {pts.shape}")
+        idx = np.minimum((times / dur * pts.shape[0]).astype(int), pts.shape[0] - 1)
+        src = pts[idx]
+    if ((src <= 0) | (src >= dims)).any():
+        raise InputError("positions: the source must stay strictly inside the room")
+
+    t_cut = max(order, 1) * float(dims.min()) / c
+    cut = int(t_cut * rate)
+    fade = max(int(0.002 * rate), 1)
+
+    def rirs(p: np.ndarray, max_order: int) -> np.ndarray:
+        r = pra.ShoeBox(dims.tolist(), fs=round(rate), materials=material, max_order=max_order)
+        r.c = c  # the speed of sound of the image-source delays
+        r.add_source(p.tolist())
+        r.add_microphone_array(mics.T)
+        r.compute_rir()
+        m = max(len(h[0]) for h in r.rir)
+        out = np.zeros((mics.shape[0], m))
+        for k, h in enumerate(r.rir):
+            out[k, : len(h[0])] = h[0]
+        return out
+
+    # Sabine's absorption, corrected once so that the measured RT60 of the full response at the
+    # path's centre matches `rt60` (the image-source decay is not exactly Sabine's)
+    centre = src[len(src) // 2]
+    target = t60
+    for _ in range(RT60_CORRECTIONS + 1):
+        e_abs, full_order = pra.inverse_sabine(target, dims.tolist())
+        material = pra.Material(e_abs)
+        full = rirs(centre, int(full_order))
+        rt = _measure_rt60(pra, full, rate)
+        if not np.isfinite(rt) or abs(rt / t60 - 1.0) < RT60_TOLERANCE:
+            break
+        target *= t60 / rt
+    rng = np.random.default_rng(seed_)
+    s = rng.standard_normal(n + 2 * u)
+    y = np.zeros((mics.shape[0], n + 2 * u + cut + 8 * u))
+    ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(fade) / fade)
+    early_win = np.ones(cut)
+    early_win[cut - fade :] = ramp[::-1]
+    xfade = np.sin(np.pi * (np.arange(2 * u) + 0.5) / (2 * u)) ** 2  # sums to 1 with hop u
+    for m in range(n_pos):
+        a = (m - 1) * u
+        lo_t, hi_t = max(a, 0), min(a + 2 * u, s.shape[0])
+        if hi_t <= lo_t:
+            continue
+        piece = s[lo_t:hi_t] * xfade[lo_t - a : hi_t - a]
+        h = rirs(src[m], order)[:, :cut]
+        h = h * early_win[: h.shape[1]]
+        out = fftconvolve(piece[None, :], h, axes=1)
+        end = min(lo_t + out.shape[1], y.shape[1])
+        y[:, lo_t:end] += out[:, : end - lo_t]
+    tail = full.copy()
+    tail[:, :cut] = 0.0
+    tail[:, cut - fade : cut] = full[:, cut - fade : cut] * ramp
+    late = fftconvolve(s[None, :], tail, axes=1)
+    end = min(late.shape[1], y.shape[1])
+    y[:, :end] += late[:, :end]
+    y = y[:, :n]
+    power = float(np.mean(y**2))
+    y = y + np.sqrt(power / 10 ** (snr / 10)) * rng.standard_normal(y.shape)
+    y *= PEAK_LEVEL / max(float(np.abs(y).max()), 1e-30)
+    ids = tuple(f"m{k + 1:02d}" for k in range(mics.shape[0]))
+    return RoomScene(
+        signals=np.ascontiguousarray(y.T, dtype=np.float32),
+        fs=rate,
+        sensors=SensorTable(ids, mics),
+        source_times=times,
+        source_positions=src,
+        room=(float(dims[0]), float(dims[1]), float(dims[2])),
+        rt60=t60,
+        snr_db=snr,
+        rt60_measured=rt,
+        seed=seed_,
+        speed_of_sound=c,
+    )
+
+
+def write_room(
+    scene: RoomScene,
+    out_dir: str | os.PathLike[str],
+    *,
+    per_microphone: bool = False,
+    window: int = 2048,
+    hop: int = 1000,
+    subtype: str = "PCM_24",
+) -> list[Path]:
+    """Write the recording (``rec.wav``, or ``<id>.wav`` per microphone), ``S.csv`` and ``T.csv``
+    (the truth of every GCC frame of ``window`` / ``hop``), each atomically. Returns the paths.
+
+    Raises
+    ------
+    OSError
+        If the directory cannot be written (what was written by this call is removed).
+    """
+    import soundfile as sf
+
+    from hyperfix.io import atomic_write, write_sensors, write_truth
+
+    d = Path(out_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    def wav(path: Path, data: np.ndarray) -> None:
+        atomic_write(path, lambda fh: sf.write(fh, data, int(scene.fs), subtype=subtype, format="WAV"))
+        written.append(path)
+
+    try:
+        if per_microphone:
+            for k, sid in enumerate(scene.sensors.ids):
+                wav(d / f"{sid}.wav", scene.signals[:, k])
+        else:
+            wav(d / "rec.wav", scene.signals)
+        write_sensors(d / "S.csv", scene.sensors)
+        written.append(d / "S.csv")
+        write_truth(d / "T.csv", scene.truth(window=window, hop=hop))
+        written.append(d / "T.csv")
+    except BaseException:
+        for p in written:
+            p.unlink(missing_ok=True)
+        raise
+    return written

@@ -1,0 +1,415 @@
+"""From recordings to a source path: GCC-PHAT pool -> RANSAC per frame -> smoothing (paper 000 Fig. 2).
+
+:func:`track` runs the whole pipeline on audio files; :func:`track_pool` runs its last two steps
+on a pool already computed. The result has one row per GCC frame of the recording, with a
+status: ``ok`` with a position, or why not (``underdetermined`` for a frame without any
+candidate, e.g. silence; ``no_consensus`` when RANSAC found no consistent set and smoothing was
+off).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from hyperfix._core import SPEED_OF_SOUND_DEFAULT, InputError
+from hyperfix.audio import GccSettings, PoolReport, tdoa_pool
+from hyperfix.locate import locate, smooth
+from hyperfix.results import (
+    STATUS_OK,
+    EstimateTable,
+    LocateResult,
+    SensorTable,
+    SmoothResult,
+    TdoaTable,
+    TruthTable,
+    as_float,
+)
+
+__all__ = ["TrackResult", "track", "track_pool"]
+
+#: RANSAC inlier threshold / smoothing truncation (m): 5.6 samples at 96 kHz. GCC-PHAT peaks of
+#: the direct path are accurate to a fraction of a sample; a tighter threshold than the pool
+#: methods' 0.05 m keeps early reflections (which arrive a few samples later) out of the consensus.
+THRESHOLD_DEFAULT = 0.02
+#: Margin (m) of the automatic search region around the sensors' bounding box.
+REGION_MARGIN = 0.5
+#: Rounds of RANSAC on the frames whose solution left the region, each without the previous
+#: solution's inliers (an image source's consensus: image sources lie outside the room).
+REGION_RETRIES = 2
+#: A frame whose position is farther than MAX_JUMP (m) from the median of the positions within
+#: JUMP_WINDOW_S (s) around it is not trusted as a start of the smoother.
+MAX_JUMP = 0.3
+JUMP_WINDOW_S = 0.25
+
+
+@dataclass(frozen=True, eq=False)
+class TrackResult:
+    """The path of a source through a recording.
+
+    Attributes
+    ----------
+    frames : ndarray of int64, shape (F,)
+        Every GCC frame of the recording.
+    time : ndarray, shape (F,)
+        Frame centre times (s).
+    position : ndarray, shape (F, D)
+        The path (m); NaN where the status is not ``ok``.
+    status : ndarray of str, shape (F,)
+    n_inliers : ndarray of int64, shape (F,)
+        Inlier pairs of the final position (of the smoother, else of RANSAC).
+    per_frame : LocateResult or None
+        The RANSAC result of the frames that have candidates (None when no frame has any, e.g.
+        a silent recording: every frame is then ``underdetermined``).
+    smoothed : SmoothResult or None
+        The smoother's result (None with ``smooth=False`` or when no frame was located).
+    pool : TdoaTable
+        The pool (candidates ``frame, i, j, z, score, time``).
+    pool_report : PoolReport or None
+        What the GCC-PHAT step saw (None for :func:`track_pool`).
+    sensors : SensorTable
+    seconds : dict of str to float
+        Wall time of each step.
+    """
+
+    frames: np.ndarray
+    time: np.ndarray
+    position: np.ndarray
+    status: np.ndarray
+    n_inliers: np.ndarray
+    per_frame: LocateResult | None
+    smoothed: SmoothResult | None
+    pool: TdoaTable
+    pool_report: PoolReport | None
+    sensors: SensorTable
+    seconds: dict[str, float]
+
+    @property
+    def ok(self) -> npt.NDArray[np.bool_]:
+        """Frames with a position."""
+        return np.asarray(self.status == STATUS_OK)
+
+    def to_estimates(self) -> EstimateTable:
+        """The estimates-file view (``frame,x,y[,z],status,cost,n_inliers``); cost is the frame's
+        truncated-L2 data cost (m²) of the smoother, else of RANSAC."""
+        cost = np.full(len(self.frames), np.nan)
+        if self.per_frame is not None:
+            where = np.searchsorted(self.frames, self.per_frame.frames)
+            cost[where] = self.smoothed.frame_cost if self.smoothed is not None else self.per_frame.cost
+        cost[~self.ok] = np.nan
+        return EstimateTable(self.frames, self.position, self.status, cost, n_inliers=self.n_inliers)
+
+    def errors(self, truth: TruthTable) -> np.ndarray:
+        """Position error (m) of every frame against ``truth`` (NaN for failed frames or frames
+        the truth lacks), shape (F,)."""
+        err = np.full(len(self.frames), np.nan)
+        idx = np.searchsorted(truth.frame, self.frames)
+        idx = np.clip(idx, 0, max(len(truth) - 1, 0))
+        have = (
+            (len(truth) > 0) & (truth.frame[idx] == self.frames)
+            if len(truth)
+            else np.zeros(len(self.frames), bool)
+        )
+        err[have] = np.linalg.norm(self.position[have] - truth.position[idx[have]], axis=1)
+        return err
+
+    def __len__(self) -> int:
+        return int(self.frames.shape[0])
+
+    def __repr__(self) -> str:
+        n_ok = int(self.ok.sum())
+        sm = "smoothed" if self.smoothed is not None else "not smoothed"
+        return f"TrackResult({len(self)} frames, {n_ok} ok, {sm}, {len(self.pool)} candidates)"
+
+
+def _region(sensors: SensorTable, region: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    if region is None:
+        return None
+    if isinstance(region, str):
+        if region != "auto":
+            raise InputError(f"region: expected 'auto', None or (lo, hi), got {region!r}")
+        return sensors.positions.min(axis=0) - REGION_MARGIN, sensors.positions.max(axis=0) + REGION_MARGIN
+    lo, hi = (np.asarray(v, dtype=float) for v in region)
+    d = sensors.dimension
+    if (
+        lo.shape != (d,)
+        or hi.shape != (d,)
+        or not (np.isfinite(lo).all() and np.isfinite(hi).all())
+        or (lo >= hi).any()
+    ):
+        raise InputError(
+            f"region: expected (lo, hi) with {d} finite coordinates each and lo < hi, got {region!r}"
+        )
+    return lo, hi
+
+
+def _inside(pos: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+    fin = np.isfinite(pos).all(axis=1)
+    if box is None:
+        return fin
+    with np.errstate(invalid="ignore"):
+        return fin & ((pos >= box[0]) & (pos <= box[1])).all(axis=1)
+
+
+def _subset(pool: TdoaTable, rows: np.ndarray) -> TdoaTable:
+    return TdoaTable(
+        pool.frame[rows],
+        pool.i[rows],
+        pool.j[rows],
+        pool.z[rows],
+        None if pool.score is None else pool.score[rows],
+        None if pool.time is None else pool.time[rows],
+    )
+
+
+def _untrusted_jumps(pos: np.ndarray, t: np.ndarray, window_s: float, max_jump: float) -> np.ndarray:
+    """Frames farther than ``max_jump`` from the median position of the frames within
+    ``window_s`` of them (at least 3 positioned neighbours needed to judge)."""
+    ok = np.isfinite(pos).all(axis=1)
+    bad = np.zeros(len(pos), dtype=bool)
+    idx = np.flatnonzero(ok)
+    if idx.size < 3:
+        return bad
+    tt = t[idx]
+    lo = np.searchsorted(tt, tt - window_s, side="left")
+    hi = np.searchsorted(tt, tt + window_s, side="right")
+    for n, k in enumerate(idx):
+        if hi[n] - lo[n] < 3:
+            continue
+        med = np.median(pos[idx[lo[n] : hi[n]]], axis=0)
+        bad[k] = float(np.linalg.norm(pos[k] - med)) > max_jump
+    return bad
+
+
+def track_pool(
+    sensors: SensorTable,
+    pool: TdoaTable,
+    *,
+    frames: npt.ArrayLike | None = None,
+    times: npt.ArrayLike | None = None,
+    threshold: float = THRESHOLD_DEFAULT,
+    smooth_path: bool = True,
+    lam: float | None = None,
+    acceleration: float = 2.0,
+    region: Any = "auto",
+    max_jump: float | None = MAX_JUMP,
+    seed: int = 0,
+    threads: int | None = None,
+    pool_report: PoolReport | None = None,
+    **ransac: Any,
+) -> TrackResult:
+    """RANSAC on every frame of a pool, then the smoothed path (paper 000 §V).
+
+    Steps: (1) RANSAC with the 3-pair minimal solver and truncated-L2 refinement per frame;
+    (2) frames whose solution lies outside ``region`` are solved again without that solution's
+    inliers, twice at most: a consensus outside the room is an image source (a wall's echo seen
+    consistently by many pairs), and the direct path's consensus is usually the next one;
+    (3) frames still outside, and frames that jump more than ``max_jump`` from the median of
+    their neighbours within 0.25 s, lose their start; (4) the whole path is smoothed (paper 000
+    eq. 14), which also gives the frames without a start their positions.
+
+    Parameters
+    ----------
+    sensors : SensorTable
+    pool : TdoaTable
+        Candidates; with a ``time`` column the smoother's prior uses the frame times.
+    frames : array_like of int, optional
+        Every frame the result should have (default: the pool's); frames without candidates get
+        status ``underdetermined``.
+    times : array_like, optional
+        Time (s) of each of ``frames`` (default: from the pool's time column, else the labels).
+    threshold : float
+        RANSAC inlier threshold and smoothing truncation (m), default 0.02.
+    smooth_path : bool
+        Smooth the path (frames RANSAC failed then get positions from the path).
+    lam, acceleration : float
+        The smoother's prior (see :func:`hyperfix.smooth`).
+    region : "auto", None or (lo, hi)
+        Where the source can be: ``"auto"`` is the sensors' bounding box grown by 0.5 m; None
+        accepts any position.
+    max_jump : float or None
+        Largest distance (m) from the neighbours' median for a frame to start the smoother
+        (None: no test).
+    seed : int
+        RANSAC seed.
+    threads : int, optional
+    pool_report : PoolReport, optional
+        Kept in the result.
+    **ransac
+        Further keywords of :func:`hyperfix.locate` (``confidence``, ``min_inliers``, ...).
+
+    Returns
+    -------
+    TrackResult
+    """
+    if not isinstance(sensors, SensorTable):
+        raise InputError(f"sensors: expected a SensorTable, got {type(sensors).__name__}")
+    if not isinstance(pool, TdoaTable):
+        raise InputError(f"pool: expected a TdoaTable, got {type(pool).__name__}")
+    thr = as_float("threshold", threshold, positive=True)
+    jump = None if max_jump is None else as_float("max_jump", max_jump, positive=True)
+    box = _region(sensors, region)
+    all_frames = pool.labels if frames is None else np.unique(np.asarray(frames, dtype=np.int64))
+    if all_frames.size == 0:
+        raise InputError("no frames to track")
+    if not np.isin(pool.labels, all_frames).all():
+        raise InputError("pool: has frames that are not among `frames`")
+    if times is not None:
+        t = np.asarray(times, dtype=float)
+        if t.shape != all_frames.shape:
+            raise InputError(f"times: expected {all_frames.size} values (one per frame), got {t.shape}")
+    elif pool.time is not None and pool.n_frames:
+        t = np.interp(all_frames, pool.labels, pool.time[pool.offsets[:-1]])
+    else:
+        t = all_frames.astype(float)
+    d = sensors.dimension
+    seconds: dict[str, float] = {}
+    position = np.full((all_frames.size, d), np.nan)
+    status = np.full(all_frames.size, "underdetermined", dtype=object)
+    n_inliers = np.zeros(all_frames.size, dtype=np.int64)
+    per_frame: LocateResult | None = None
+    sm: SmoothResult | None = None
+    if pool.n_frames:
+        t0 = time.perf_counter()
+        opts = dict(method="ransac", threshold=thr, seed=seed, threads=threads, **ransac)
+        per_frame = locate(sensors, pool, **opts)
+        pos = per_frame.position.copy()
+        ok = per_frame.ok.copy()
+        inlier = per_frame.inlier.copy()
+        row_frame = np.repeat(np.arange(pool.n_frames), np.diff(pool.offsets))
+        alive = np.ones(len(pool), dtype=bool)
+        for _ in range(REGION_RETRIES if box is not None else 0):
+            redo = ok & ~_inside(pos, box)
+            if not redo.any():
+                break
+            alive &= ~(inlier & redo[row_frame])
+            rows = np.flatnonzero(alive & redo[row_frame])
+            if rows.size == 0:
+                break
+            again = locate(sensors, _subset(pool, rows), **opts)
+            where = np.searchsorted(pool.labels, again.frames)
+            pos[where], ok[where] = again.position, again.ok
+            inlier[rows] = again.inlier
+        seconds["ransac"] = time.perf_counter() - t0
+        where = np.searchsorted(all_frames, pool.labels)
+        good = ok & _inside(pos, box)
+        position[where] = pos
+        status[where] = np.where(good, STATUS_OK, np.where(ok, "no_consensus", per_frame.status))
+        n_inliers[where] = per_frame.n_inliers
+        if smooth_path and good.any():
+            start = np.where(good[:, None], pos, np.nan)
+            if jump is not None:
+                start[_untrusted_jumps(start, t[where], JUMP_WINDOW_S, jump)] = np.nan
+            t0 = time.perf_counter()
+            sm = smooth(
+                sensors,
+                pool,
+                start,
+                times=t[where],
+                lam=lam,
+                acceleration=acceleration,
+                threshold=thr,
+                threads=threads,
+            )
+            seconds["smooth"] = time.perf_counter() - t0
+            position[where] = sm.position
+            status[where] = np.where(sm.ok, STATUS_OK, "no_convergence")
+            n_inliers[where] = sm.n_inliers
+        position[status != STATUS_OK] = np.nan
+    return TrackResult(
+        frames=all_frames,
+        time=t,
+        position=position,
+        status=np.asarray(status, dtype=str),
+        n_inliers=n_inliers,
+        per_frame=per_frame,
+        smoothed=sm,
+        pool=pool,
+        pool_report=pool_report,
+        sensors=sensors,
+        seconds=seconds,
+    )
+
+
+def track(
+    paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+    sensors: SensorTable,
+    *,
+    settings: GccSettings | None = None,
+    channels: Sequence[int] | None = None,
+    speed_of_sound: float = SPEED_OF_SOUND_DEFAULT,
+    threshold: float = THRESHOLD_DEFAULT,
+    smooth_path: bool = True,
+    lam: float | None = None,
+    acceleration: float = 2.0,
+    region: Any = "auto",
+    max_jump: float | None = MAX_JUMP,
+    seed: int = 0,
+    threads: int | None = None,
+    progress: bool | str = "auto",
+    warn: bool = True,
+    **ransac: Any,
+) -> TrackResult:
+    """The path of a sound source from synchronised recordings and microphone positions.
+
+    GCC-PHAT pools (:func:`hyperfix.audio.tdoa_pool`), RANSAC with the 3-pair minimal solver and
+    truncated-L2 refinement per frame, then the whole path smoothed (paper 000 eq. 14).
+
+    Parameters
+    ----------
+    paths : path or sequence of paths
+        One multichannel file or one file per microphone.
+    sensors : SensorTable
+        Microphone positions (m), 3-D (or 2-D).
+    settings, channels, speed_of_sound, progress, warn
+        As :func:`hyperfix.audio.tdoa_pool`.
+    threshold, smooth_path, lam, acceleration, region, max_jump, seed, threads, **ransac
+        As :func:`track_pool`.
+
+    Returns
+    -------
+    TrackResult
+        One row per GCC frame of the recording.
+
+    Raises
+    ------
+    InputError
+        As :func:`hyperfix.audio.tdoa_pool`; a recording without any candidate.
+    """
+    t0 = time.perf_counter()
+    pool, rep = tdoa_pool(
+        paths,
+        sensors,
+        settings=settings,
+        channels=channels,
+        speed_of_sound=speed_of_sound,
+        threads=threads,
+        progress=progress,
+        warn=warn,
+    )
+    assert pool is not None
+    t_pool = time.perf_counter() - t0
+    res = track_pool(
+        sensors,
+        pool,
+        frames=np.arange(rep.n_frames),
+        times=rep.frame_times,
+        threshold=threshold,
+        smooth_path=smooth_path,
+        lam=lam,
+        acceleration=acceleration,
+        region=region,
+        max_jump=max_jump,
+        seed=seed,
+        threads=threads,
+        pool_report=rep,
+        **ransac,
+    )
+    res.seconds["gcc"] = t_pool
+    return res
