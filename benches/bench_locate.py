@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=100_000)
     ap.add_argument("--baseline-frames", type=int, default=2_000)
-    ap.add_argument("--repeats", type=int, default=3, help="best of N timings per cell")
+    ap.add_argument("--repeats", type=int, default=5, help="best of N timings per cell")
     args = ap.parse_args(argv)
 
     truth, offsets, i, j, z = make_frames(args.frames)
@@ -96,14 +96,13 @@ def main(argv: list[str] | None = None) -> None:
     print("| method | 1 core (frames/s) | 2 cores (frames/s) | 2 / 1 cores | 1 core / baseline | median error (mm) |")
     print("|---|---|---|---|---|---|")
     for method in CLASSICAL:
-        fps = {}
-        for threads in (1, 2):
-            best = np.inf
-            for _ in range(args.repeats):
+        # 1- and 2-thread runs interleaved, best of N each: robust to transient load
+        fps = {1: 0.0, 2: 0.0}
+        for _ in range(args.repeats):
+            for threads in (1, 2):
                 t0 = time.perf_counter()
                 out = _core.locate_batch(ROOM12, offsets, i, j, z, method=method, threads=threads)
-                best = min(best, time.perf_counter() - t0)
-            fps[threads] = args.frames / best
+                fps[threads] = max(fps[threads], args.frames / (time.perf_counter() - t0))
         err = np.linalg.norm(out["position"] - truth, axis=1)
         print(f"| {method} | {fps[1]:,.0f} | {fps[2]:,.0f} | {fps[2] / fps[1]:.2f} | {fps[1] / base_fps:,.0f}x | "
               f"{np.nanmedian(err) * 1e3:.2f} |")

@@ -14,6 +14,12 @@ mod robust;
 
 use pyo3::prelude::*;
 
+/// mimalloc for every Rust allocation of the extension: the batch functions allocate small
+/// per-frame buffers from several threads, where glibc's arenas kept returning pages to the OS
+/// (a third of the time went to page faults) and scaled worse across cores.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Speed of sound in dry air at `celsius` degrees (m/s).
 #[pyfunction]
 fn speed_of_sound(celsius: f64) -> PyResult<f64> {
