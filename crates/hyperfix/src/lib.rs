@@ -35,6 +35,8 @@
 //! assert!((est.position.unwrap() - s).norm() < 1e-9);
 //! ```
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must fail the check too.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod audio;
