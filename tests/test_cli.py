@@ -364,7 +364,7 @@ def test_room12_matches_the_rust_synth_module() -> None:
 
 
 def test_demo_prints_the_table_and_writes_the_plot(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    r = cli("demo", "--out-dir", tmp_path / "demo", "--frames", "60", "--seed", "2")
+    r = cli("demo", "--classical", "--out-dir", tmp_path / "demo", "--frames", "60", "--seed", "2")
     assert r.code == 0, r.err
     assert "12 microphones in a 4.0 x 4.6 x 1.5 m room" in r.out
     rows = {}

@@ -449,9 +449,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """``hyperfix demo``: every method on the simulated room."""
-    from hyperfix.demo import run_demo
+    """``hyperfix demo``: the audio pipeline on a simulated room (``--classical``: every classical
+    method on simulated TDOAs)."""
+    from hyperfix.demo import run_audio_demo, run_demo
 
+    if not args.classical:
+        _check("--duration", args.duration, _positive, "must be finite and > 0 seconds")
+        run_audio_demo(args.out_dir, duration=args.duration, seed=args.seed, threads=args.threads, plot=not args.no_plot)
+        return 0
     run_demo(
         args.out_dir,
         frames=args.frames,
@@ -834,8 +839,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("demo", help="simulate the 12-microphone room and compare every method")
+    p = sub.add_parser(
+        "demo",
+        help="simulate a reverberant 12-microphone recording and track the source (--classical: the "
+        "classical-method table)",
+    )
     p.add_argument("--out-dir", default="out/demo", metavar="DIR")
+    p.add_argument(
+        "--classical",
+        action="store_true",
+        help="instead: every classical method on simulated TDOAs (--frames, --sigma, --noise)",
+    )
+    p.add_argument("--duration", type=float, default=8.0, metavar="S", help="seconds of audio (8)")
     p.add_argument("--frames", type=int, default=300, metavar="N")
     p.add_argument(
         "--sigma", type=float, default=0.01, metavar="M", help="noise std in metres (default 0.01)"
@@ -854,6 +869,9 @@ def build_parser() -> argparse.ArgumentParser:
     from hyperfix.cli_calibrate import register
 
     register(sub)
+    from hyperfix.cli_audio import register as register_audio  # tdoa, track, simulate-room (issue 4)
+
+    register_audio(sub)
     return parser
 
 

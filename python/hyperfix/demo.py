@@ -1,4 +1,13 @@
-"""``hyperfix demo``: the 12-microphone room, a moving source, every classical method, a table and a plot."""
+"""``hyperfix demo``: from a simulated reverberant recording to the source path (the main job), and
+the classical-method table on simulated TDOAs (``hyperfix demo --classical``).
+
+:func:`run_audio_demo` simulates paper 000's 12 microphones in a shoebox room (pyroomacoustics)
+with a moving white-noise source, RT60 0.4 s and 20 dB sensor noise, computes the GCC-PHAT pools
+(paper 000's parameters), tracks the source (RANSAC, image-source retries, smoothing), prints
+the share of frames within 15 cm and the median error, how often the true TDOA is among the K
+peaks, and writes the recording, the files and the figures. :func:`run_demo` is the classical
+comparison of the Foundation issue.
+"""
 
 from __future__ import annotations
 
@@ -17,7 +26,7 @@ from hyperfix.locate import CLASSICAL_METHODS, locate
 from hyperfix.results import LocateResult, SensorTable, TruthTable, as_float, evaluate
 from hyperfix.simulate import ROOM_SIZE, simulate, write_scene
 
-__all__ = ["DemoRow", "crb_rmse", "run_demo"]
+__all__ = ["AudioDemo", "DemoRow", "crb_rmse", "run_audio_demo", "run_demo"]
 
 #: Radius of the "within" column (m).
 DEMO_RADIUS = 0.15
@@ -148,3 +157,134 @@ def run_demo(
         written += ", paths.png"
     print(f"wrote {written} in {d}", file=out)
     return rows
+
+
+@dataclass(frozen=True)
+class AudioDemo:
+    """Figures of :func:`run_audio_demo` (errors in metres, times in seconds)."""
+
+    frames: int
+    within_ransac: float
+    within: float
+    median: float
+    p95: float
+    hit_rates: tuple[float, ...]
+    gcc_realtime: float
+    seconds: dict[str, float]
+
+
+def run_audio_demo(
+    out_dir: str | os.PathLike[str] = "out/demo",
+    *,
+    duration: float = 8.0,
+    rt60: float = 0.4,
+    snr_db: float = 20.0,
+    seed: int = 0,
+    threads: int | None = None,
+    plot: bool = True,
+    stream: TextIO | None = None,
+) -> AudioDemo:
+    """Simulate a reverberant recording, track the source, print the accuracy, write the figures.
+
+    Parameters
+    ----------
+    out_dir : path, default "out/demo"
+        Receives rec.wav, S.csv, T.csv, path.csv and (with ``plot``) track.png, pool_pair.png,
+        errors.png, path_3d.png and track.html.
+    duration : float, default 8.0
+        Seconds of audio (96 kHz, 12 channels).
+    rt60, snr_db : float
+        Reverberation time (s) and sensor SNR (dB).
+    seed : int
+        Seed of the source signal, the noise and RANSAC.
+    threads : int, optional
+        Worker threads of the core.
+    plot : bool, default True
+        Write the figures.
+    stream : text stream, optional
+        Where the report goes (default stdout).
+
+    Returns
+    -------
+    AudioDemo
+    """
+    from hyperfix.audio import HOP_DEFAULT, WINDOW_DEFAULT
+    from hyperfix.room import simulate_room, write_room
+    from hyperfix.track import THRESHOLD_DEFAULT, track, true_tdoa_hit_rates
+
+    out = stream if stream is not None else sys.stdout
+    d = Path(out_dir)
+    t0 = time.perf_counter()
+    sc = simulate_room(duration=duration, rt60=rt60, snr_db=snr_db, seed=seed)
+    t_sim = time.perf_counter() - t0
+    x, y, z = sc.room
+    print(
+        f"hyperfix demo: {len(sc.sensors)} microphones (paper 000's 4.0 x 4.6 x 1.5 m array) in a "
+        f"{x} x {y} x {z} m room, RT60 {rt60:g} s (measured {sc.rt60_measured:.2f} s), SNR {snr_db:g} dB, "
+        f"{sc.duration:g} s of a moving white-noise source at {sc.fs:g} Hz, seed {seed} "
+        f"(simulated in {t_sim:.1f} s)",
+        file=out,
+    )
+    write_room(sc, d)
+    truth = sc.truth(window=WINDOW_DEFAULT, hop=HOP_DEFAULT)
+    res = track(d / "rec.wav", sc.sensors, seed=seed, threads=threads, progress=False, warn=False)
+    rep = res.pool_report
+    assert rep is not None
+    write_estimates(d / "path.csv", res.to_estimates())
+    err = res.errors(truth)
+    fin = np.nan_to_num(err, nan=np.inf)
+    assert res.per_frame is not None
+    ep = np.linalg.norm(res.per_frame.position - truth.position, axis=1)
+    within_r = 100.0 * float(np.mean(np.nan_to_num(ep, nan=np.inf) < DEMO_RADIUS))
+    hits = true_tdoa_hit_rates(res.pool, sc.sensors, truth, tolerance=THRESHOLD_DEFAULT / 4)
+    gcc_rt = sc.duration / res.seconds["gcc"]
+    print(
+        f"GCC-PHAT: {rep.n_frames} frames x {len(sc.sensors) * (len(sc.sensors) - 1) // 2} pairs, "
+        f"{rep.n_candidates} candidates (window {WINDOW_DEFAULT}, hop {HOP_DEFAULT}, geometric lag bounds "
+        f"up to {int(rep.max_lags.max())} samples, 4 peaks) in {res.seconds['gcc']:.2f} s, "
+        f"{gcc_rt:.1f}x real time",
+        file=out,
+    )
+    print(
+        "true TDOA among the K strongest peaks of a pair: "
+        + ", ".join(f"K={k + 1}: {100 * h:.1f} %" for k, h in enumerate(hits)),
+        file=out,
+    )
+    med = float(np.nanmedian(err))
+    p95 = float(np.percentile(fin, 95))
+    within = 100.0 * float(np.mean(fin < DEMO_RADIUS))
+    print(f"per frame (RANSAC, before smoothing): {within_r:.1f} % of frames within 15 cm", file=out)
+    print(
+        f"after smoothing: {within:.1f} % of frames within 15 cm, median error {100 * med:.2f} cm, "
+        f"95th percentile {100 * p95:.2f} cm",
+        file=out,
+    )
+    written = "rec.wav, S.csv, T.csv, path.csv"
+    if plot:
+        from hyperfix.plot_audio import (
+            plot_errors,
+            plot_path_3d,
+            plot_pool_pair,
+            plot_track,
+            write_track_html,
+        )
+
+        title = f"hyperfix demo: RT60 {rt60:g} s, SNR {snr_db:g} dB, {within:.1f} % within 15 cm"
+        plot_track(d / "track.png", res, truth=truth, title=title)
+        plot_pool_pair(d / "pool_pair.png", res, truth=truth)
+        plot_errors(d / "errors.png", res, truth)
+        plot_path_3d(d / "path_3d.png", res, truth=truth)
+        write_track_html(d / "track.html", res, truth=truth)
+        written += ", track.png, pool_pair.png, errors.png, path_3d.png, track.html"
+    steps = ", ".join(f"{k} {v:.2f} s" for k, v in res.seconds.items())
+    print(f"wrote {written} in {d} (steps: simulation {t_sim:.1f} s, {steps})", file=out)
+    return AudioDemo(
+        frames=len(res),
+        within_ransac=within_r,
+        within=within,
+        median=med,
+        p95=p95,
+        hit_rates=tuple(float(h) for h in hits),
+        gcc_realtime=gcc_rt,
+        seconds={"simulation": t_sim, **res.seconds},
+    )

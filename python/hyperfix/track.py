@@ -32,7 +32,7 @@ from hyperfix.results import (
     as_float,
 )
 
-__all__ = ["TrackResult", "track", "track_pool"]
+__all__ = ["TrackResult", "track", "track_pool", "true_tdoa_hit_rates"]
 
 #: RANSAC inlier threshold / smoothing truncation (m): 5.6 samples at 96 kHz. GCC-PHAT peaks of
 #: the direct path are accurate to a fraction of a sample; a tighter threshold than the pool
@@ -413,3 +413,44 @@ def track(
     )
     res.seconds["gcc"] = t_pool
     return res
+
+
+def true_tdoa_hit_rates(
+    pool: TdoaTable,
+    sensors: SensorTable,
+    truth: TruthTable,
+    *,
+    tolerance: float,
+    max_k: int | None = None,
+) -> np.ndarray:
+    """How often the true TDOA is among the K strongest candidates of a pair, for K = 1, 2, ...
+
+    A candidate is the true TDOA when ``|z - (||r_i - s|| - ||r_j - s||)| < tolerance`` (m) at the
+    frame's true position ``s``. Pairs without any candidate count as misses; frames the truth
+    lacks are left out.
+
+    Returns
+    -------
+    ndarray, shape (max_k,)
+        Entry ``K - 1``: the fraction of (frame, pair) with the truth among its top K by score.
+    """
+    n = len(sensors)
+    have = np.isin(pool.frame, truth.frame)
+    f, i, j, z = pool.frame[have], pool.i[have], pool.j[have], pool.z[have]
+    score = pool.score[have] if pool.score is not None else np.zeros(f.size)
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    zz = np.where(i < j, z, -z)
+    s = truth.position[np.searchsorted(truth.frame, f)]
+    r = sensors.positions
+    zt = np.linalg.norm(r[lo] - s, axis=1) - np.linalg.norm(r[hi] - s, axis=1)
+    key = (f.astype(np.int64) * n + lo) * n + hi
+    order = np.lexsort((-score, key))
+    key, hit = key[order], (np.abs(zz - zt) < tolerance)[order]
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    rank = np.arange(key.size) - np.repeat(starts, np.diff(np.r_[starts, key.size]))
+    kmax = int(rank.max()) + 1 if max_k is None and rank.size else (max_k or 1)
+    n_groups = int(np.isin(truth.frame, pool.frame).sum()) * n * (n - 1) // 2
+    first_hit = np.full(starts.size, np.iinfo(np.int64).max)
+    grp = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, key.size]))
+    np.minimum.at(first_hit, grp[hit], rank[hit])
+    return np.array([np.count_nonzero(first_hit < k) / max(n_groups, 1) for k in range(1, kmax + 1)])

@@ -1,0 +1,384 @@
+"""Command-line front of the audio pipeline (issue 4): ``tdoa``, ``track``, ``simulate-room``.
+
+``register(subparsers)`` adds the three subcommands to the ``hyperfix`` parser.
+
+* ``hyperfix tdoa REC.wav [REC2.wav ...] --sensors S.csv [--window 2048 --hop 1000
+  --max-lag auto --peaks 4] --out pool.csv`` -- GCC-PHAT pools of every sensor pair and frame,
+  written as ``frame,i,j,z,score,time`` block by block (bounded memory), with a progress bar on
+  long files.
+* ``hyperfix track REC.wav ... --sensors S.csv --out path.csv [--plot path.png] [--html
+  path.html] [--truth T.csv]`` -- pool, RANSAC, smoothing: one row per frame with its status.
+* ``hyperfix simulate-room --out-dir DIR`` -- a reverberant recording of a moving source in a
+  shoebox room (pyroomacoustics): ``rec.wav`` (or one WAV per microphone), ``S.csv``, ``T.csv``.
+
+Bad input (unreadable or truncated audio, sample rates or lengths that differ, fewer channels
+than sensors, a lag bound not smaller than the window) exits with 2 and writes nothing; clipped
+and silent channels are warnings on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hyperfix._core import SPEED_OF_SOUND_DEFAULT, InputError
+
+__all__ = ["register"]
+
+RADIUS = 0.15
+
+
+def _speed(args: argparse.Namespace) -> float:
+    from hyperfix.locate import speed_of_sound
+
+    if args.temperature is not None:
+        return speed_of_sound(args.temperature)
+    c = args.speed_of_sound
+    if not (math.isfinite(c) and c > 0):
+        raise InputError(f"--speed-of-sound {c}: must be finite and > 0 m/s")
+    return float(c)
+
+
+def _ints(text: str, option: str) -> list[int]:
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected comma-separated integers") from None
+
+
+def _floats(text: str, option: str, n: int) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected {n} comma-separated numbers") from None
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{option} {text!r}: expected {n} finite comma-separated numbers")
+    return vals
+
+
+def _settings(args: argparse.Namespace) -> Any:
+    from hyperfix.audio import GccSettings
+
+    if args.max_lag == "auto":
+        lag: int | str = "auto"
+    else:
+        try:
+            lag = int(args.max_lag)
+        except ValueError:
+            raise InputError(f"--max-lag {args.max_lag!r}: expected 'auto' or a number of samples") from None
+        if lag < 0:
+            raise InputError(f"--max-lag {lag}: must be >= 0 samples")
+    band = None if args.band is None else tuple(_floats(args.band, "--band", 2))
+    for opt, v, lo in (
+        ("--window", args.window, 4),
+        ("--hop", args.hop, 1),
+        ("--peaks", args.peaks, 1),
+        ("--min-separation", args.min_separation, 1),
+        ("--lag-margin", args.lag_margin, 0),
+    ):
+        if v < lo:
+            raise InputError(f"{opt} {v}: must be >= {lo}")
+    if isinstance(lag, int) and lag >= args.window:
+        raise InputError(
+            f"--max-lag {lag} is not smaller than --window {args.window}: a lag bound larger than "
+            "the window sees no overlap between the two frames; raise --window or lower --max-lag"
+        )
+    return GccSettings(
+        window=args.window,
+        hop=args.hop,
+        max_lag=lag,
+        lag_margin=args.lag_margin,
+        peaks=args.peaks,
+        min_separation=args.min_separation,
+        taper=args.taper,
+        band=band,  # type: ignore[arg-type]
+        min_score=args.min_score,
+    )
+
+
+def _progress(args: argparse.Namespace) -> bool | str:
+    return "auto" if args.progress is None else bool(args.progress)
+
+
+def _print_warnings(msgs: tuple[str, ...]) -> None:
+    for m in msgs:
+        print(f"hyperfix: warning: {m}", file=sys.stderr)
+
+
+def _channels(args: argparse.Namespace) -> list[int] | None:
+    return None if args.channels is None else _ints(args.channels, "--channels")
+
+
+def _cmd_tdoa(args: argparse.Namespace) -> int:
+    from hyperfix.audio import write_pool_stream
+    from hyperfix.io import read_sensors
+
+    c = _speed(args)
+    settings = _settings(args)
+    sensors = read_sensors(args.sensors)
+    rep = write_pool_stream(
+        args.out,
+        args.recordings,
+        sensors,
+        settings=settings,
+        channels=_channels(args),
+        speed_of_sound=c,
+        threads=args.threads,
+        progress=_progress(args),
+        warn=False,
+    )
+    _print_warnings(rep.warnings)
+    rec = rep.recording
+    print(
+        f"{rec!r}: {rep.n_frames} frames, {rep.n_candidates} candidates "
+        f"(window {settings.window}, hop {settings.hop}, lags up to {int(rep.max_lags.max())} samples, "
+        f"{settings.peaks} peaks per pair, FFT {rep.fft_len}) in {rep.seconds:.2f} s "
+        f"({rep.realtime_factor:.1f}x real time) -> {args.out}"
+    )
+    return 0
+
+
+def _region(text: str | None) -> Any:
+    if text is None or text == "auto":
+        return "auto"
+    if text == "none":
+        return None
+    v = _floats(text, "--region", 6) if text.count(",") == 5 else _floats(text, "--region", 4)
+    h = len(v) // 2
+    return (v[:h], v[h:])
+
+
+def _cmd_track(args: argparse.Namespace) -> int:
+    from hyperfix.cli import _write_outputs
+    from hyperfix.io import read_sensors, read_truth, write_estimates, write_tdoa
+    from hyperfix.track import track
+
+    c = _speed(args)
+    settings = _settings(args)
+    if not (math.isfinite(args.threshold) and args.threshold > 0):
+        raise InputError(f"--threshold {args.threshold}: must be finite and > 0 metres")
+    if args.lam is not None and not (math.isfinite(args.lam) and args.lam >= 0):
+        raise InputError(f"--lambda {args.lam}: must be finite and >= 0")
+    sensors = read_sensors(args.sensors)
+    truth = read_truth(args.truth) if args.truth else None
+    if truth is not None and truth.dimension != sensors.dimension:
+        raise InputError(f"{args.truth} is {truth.dimension}-D but {args.sensors} is {sensors.dimension}-D")
+    t0 = time.perf_counter()
+    res = track(
+        args.recordings,
+        sensors,
+        settings=settings,
+        channels=_channels(args),
+        speed_of_sound=c,
+        threshold=args.threshold,
+        smooth_path=not args.no_smooth,
+        lam=args.lam,
+        region=_region(args.region),
+        seed=args.seed,
+        threads=args.threads,
+        progress=_progress(args),
+        warn=False,
+    )
+    dt = time.perf_counter() - t0
+    assert res.pool_report is not None
+    _print_warnings(res.pool_report.warnings)
+    table = res.to_estimates()
+    writes: list[tuple[Path, Callable[[Path], None]]] = [
+        (Path(args.out), lambda p: write_estimates(p, table))
+    ]
+    if args.pool_out:
+        writes.append((Path(args.pool_out), lambda p: write_tdoa(p, res.pool, sensors)))
+    if args.plot:
+        from hyperfix.plot_audio import plot_track
+
+        writes.append((Path(args.plot), lambda p: plot_track(p, res, truth=truth)))
+    if args.html:
+        from hyperfix.plot_audio import write_track_html
+
+        writes.append((Path(args.html), lambda p: write_track_html(p, res, truth=truth)))
+    _write_outputs(writes)
+    n_ok = int(res.ok.sum())
+    steps = ", ".join(f"{k} {v:.2f} s" for k, v in res.seconds.items())
+    print(
+        f"tracked {len(res)} frames: {n_ok} ok, {len(res) - n_ok} failed "
+        f"({'smoothed' if res.smoothed is not None else 'not smoothed'}; {steps}; total {dt:.2f} s) -> {args.out}"
+    )
+    if truth is not None:
+        print(_accuracy_line(res, truth))
+    for extra in (args.pool_out, args.plot, args.html):
+        if extra:
+            print(f"wrote {extra}")
+    return 0
+
+
+def _accuracy_line(res: Any, truth: Any) -> str:
+    err = res.errors(truth)
+    have = np.isin(res.frames, truth.frame)
+    e = err[have]
+    within = 100.0 * float(np.mean(np.nan_to_num(e, nan=np.inf) < RADIUS)) if e.size else float("nan")
+    med = float(np.nanmedian(e)) if np.isfinite(e).any() else float("nan")
+    return (
+        f"against {int(have.sum())} true positions: {within:.1f} % of frames within {100 * RADIUS:g} cm, "
+        f"median error {100 * med:.2f} cm"
+    )
+
+
+def _cmd_simulate_room(args: argparse.Namespace) -> int:
+    from hyperfix.room import simulate_room, write_room
+
+    t0 = time.perf_counter()
+    sc = simulate_room(
+        duration=args.duration,
+        fs=args.fs,
+        rt60=args.rt60,
+        snr_db=args.snr,
+        path=args.path,
+        speed=args.speed,
+        speed_of_sound=args.speed_of_sound,
+        seed=args.seed,
+    )
+    written = write_room(
+        sc, args.out_dir, per_microphone=args.per_microphone, window=args.window, hop=args.hop
+    )
+    print(f"simulated {sc!r} in {time.perf_counter() - t0:.1f} s")
+    print("wrote " + ", ".join(str(p) for p in written[:3]) + (", ..." if len(written) > 3 else ""))
+    return 0
+
+
+def _add_gcc(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("GCC-PHAT (defaults: paper 000 at 96 kHz)")
+    g.add_argument("--window", type=int, default=2048, metavar="N", help="frame length in samples (2048)")
+    g.add_argument("--hop", type=int, default=1000, metavar="N", help="samples between frames (1000)")
+    g.add_argument(
+        "--max-lag",
+        default="auto",
+        metavar="N|auto",
+        help="lag bound in samples, or auto: ||r_i - r_j|| fs / c + --lag-margin per pair (default auto; "
+        "paper 000 used 800)",
+    )
+    g.add_argument(
+        "--lag-margin", type=int, default=8, metavar="N", help="samples added to the auto bound (8)"
+    )
+    g.add_argument("--peaks", type=int, default=4, metavar="K", help="candidates per pair and frame (4)")
+    g.add_argument(
+        "--min-separation", type=int, default=3, metavar="N", help="samples between two peaks of a pair (3)"
+    )
+    g.add_argument(
+        "--taper", choices=("hann", "hamming", "blackman", "rectangular"), default="hann", help="frame window"
+    )
+    g.add_argument("--band", default=None, metavar="LO,HI", help="keep only this band (Hz)")
+    g.add_argument(
+        "--min-score", type=float, default=None, metavar="S", help="drop peaks below this PHAT score"
+    )
+    g.add_argument(
+        "--channels",
+        default=None,
+        metavar="C0,C1,...",
+        help="channel of each sensor, in the order of S.csv (default: channel k is sensor k); the channels "
+        "of several files are numbered in the order the files are given",
+    )
+    s = g.add_mutually_exclusive_group()
+    s.add_argument(
+        "--speed-of-sound",
+        type=float,
+        default=SPEED_OF_SOUND_DEFAULT,
+        metavar="C",
+        help=f"m/s (default {SPEED_OF_SOUND_DEFAULT:g})",
+    )
+    s.add_argument("--temperature", type=float, default=None, metavar="T", help="air temperature (degrees C)")
+    pr = p.add_mutually_exclusive_group()
+    pr.add_argument(
+        "--progress", dest="progress", action="store_true", default=None, help="always draw a progress bar"
+    )
+    pr.add_argument("--no-progress", dest="progress", action="store_false", help="never draw a progress bar")
+    p.add_argument(
+        "--threads", type=int, default=None, metavar="N", help="worker threads (default: all cores)"
+    )
+
+
+def register(sub: Any) -> None:
+    """Add ``tdoa``, ``track`` and ``simulate-room`` to the ``hyperfix`` subparsers."""
+    p = sub.add_parser(
+        "tdoa",
+        help="GCC-PHAT pools of putative TDOAs from recordings",
+        description="Reads the recordings in blocks (WAV, FLAC, anything soundfile reads; one multichannel "
+        "file or one file per microphone, same sample rate and length) and writes frame,i,j,z,score,time: "
+        "up to --peaks rows per sensor pair and frame, z in metres (z = c (t_i - t_j)), score the PHAT "
+        "peak value, time the frame centre (s). Frame k covers samples [k hop, k hop + window).",
+    )
+    p.add_argument("recordings", nargs="+", metavar="REC.wav", help="audio file(s)")
+    p.add_argument("--sensors", required=True, metavar="S.csv", help="sensors: id,x,y[,z]")
+    _add_gcc(p)
+    p.add_argument("--out", required=True, metavar="pool.csv", help="pool to write (CSV, .csv.gz)")
+    p.set_defaults(func=_cmd_tdoa)
+
+    p = sub.add_parser(
+        "track",
+        help="the source path from recordings: GCC-PHAT pool, RANSAC, smoothing",
+        description="Writes frame,x,y[,z],status,cost,n_inliers: one row per GCC frame. RANSAC (3-pair minimal "
+        "solver, truncated-L2 refinement) locates every frame; frames whose solution leaves --region (an "
+        "image source) are solved again without its inliers; then the path is smoothed (paper 000 eq. 14), "
+        "which also fills the frames RANSAC could not locate.",
+    )
+    p.add_argument("recordings", nargs="+", metavar="REC.wav", help="audio file(s)")
+    p.add_argument("--sensors", required=True, metavar="S.csv", help="sensors: id,x,y[,z]")
+    _add_gcc(p)
+    g = p.add_argument_group("localisation")
+    g.add_argument(
+        "--threshold",
+        type=float,
+        default=0.02,
+        metavar="METRES",
+        help="RANSAC inlier threshold and smoothing truncation (default 0.02 m, 5.6 samples at 96 kHz)",
+    )
+    g.add_argument("--no-smooth", action="store_true", help="per-frame RANSAC only")
+    g.add_argument("--lambda", dest="lam", type=float, default=None, metavar="L", help="smoothing weight")
+    g.add_argument(
+        "--region",
+        default="auto",
+        metavar="auto|none|LO,HI",
+        help="where the source can be: auto = the sensors' box grown by 0.5 m (default), none, or "
+        "xlo,ylo,zlo,xhi,yhi,zhi",
+    )
+    g.add_argument("--seed", type=int, default=0, metavar="S", help="RANSAC seed (0)")
+    p.add_argument(
+        "--truth", default=None, metavar="T.csv", help="true path: prints the accuracy, plots the error"
+    )
+    p.add_argument("--out", required=True, metavar="path.csv", help="estimates to write")
+    p.add_argument("--pool-out", default=None, metavar="pool.csv", help="also write the pool")
+    p.add_argument(
+        "--plot", default=None, metavar="path.png", help="3D path, pool of one pair, error over time"
+    )
+    p.add_argument(
+        "--html", default=None, metavar="path.html", help="interactive 3D view (self-contained HTML)"
+    )
+    p.set_defaults(func=_cmd_track)
+
+    p = sub.add_parser(
+        "simulate-room",
+        help="a reverberant recording of a moving source in a shoebox room (pyroomacoustics)",
+        description="Paper 000's 12 microphones in a 4.6 x 5.2 x 2.5 m room, a white-noise source walking "
+        "inside them (or stepping between static positions), reverberation time --rt60 and sensor noise at "
+        "--snr dB. Writes rec.wav (or one WAV per microphone), S.csv and T.csv (the truth of every GCC "
+        "frame of --window / --hop).",
+    )
+    p.add_argument("--out-dir", required=True, metavar="DIR")
+    p.add_argument("--duration", type=float, default=6.0, metavar="S", help="seconds (6)")
+    p.add_argument("--fs", type=float, default=96_000.0, metavar="HZ", help="sample rate (96000)")
+    p.add_argument("--rt60", type=float, default=0.4, metavar="S", help="reverberation time (0.4 s)")
+    p.add_argument("--snr", type=float, default=20.0, metavar="DB", help="sensor SNR (20 dB)")
+    p.add_argument("--path", choices=("moving", "static"), default="moving")
+    p.add_argument("--speed", type=float, default=0.8, metavar="M/S", help="source speed (0.8 m/s)")
+    p.add_argument("--per-microphone", action="store_true", help="one WAV per microphone")
+    p.add_argument("--window", type=int, default=2048, metavar="N", help="GCC window of the truth frames")
+    p.add_argument("--hop", type=int, default=1000, metavar="N", help="GCC hop of the truth frames")
+    p.add_argument("--speed-of-sound", type=float, default=SPEED_OF_SOUND_DEFAULT, metavar="C")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_simulate_room)
