@@ -455,7 +455,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     if not args.classical:
         _check("--duration", args.duration, _positive, "must be finite and > 0 seconds")
-        run_audio_demo(args.out_dir, duration=args.duration, seed=args.seed, threads=args.threads, plot=not args.no_plot)
+        run_audio_demo(
+            args.out_dir, duration=args.duration, seed=args.seed, threads=args.threads, plot=not args.no_plot
+        )
         return 0
     run_demo(
         args.out_dir,
