@@ -152,6 +152,7 @@ def open_recording(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
             info = sf.info(str(path))
         except _read_errors(sf) as e:
             raise InputError(f"{path}: cannot read audio ({_reason(e)})") from None
+        _check_chunks(path, info)
         if info.frames <= 0 or info.channels <= 0:
             raise InputError(f"{path}: no audio samples (frames = {info.frames}, channels = {info.channels})")
         infos.append((path, info))
@@ -172,6 +173,18 @@ def open_recording(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
         int(i0.frames),
         tuple(int(info.channels) for _, info in infos),
     )
+
+
+def _check_chunks(path: Path, info: Any) -> None:
+    """A WAV/AIFF whose header announces more data than the file holds (libsndfile reads what is
+    there and notes "should be" in its log): a truncated file, an error rather than a silent cut."""
+    for line in str(getattr(info, "extra_info", "")).splitlines():
+        head = line.strip()
+        if head.startswith(("data", "SSND", "RIFF", "FORM")) and "should be" in head:
+            raise InputError(
+                f"{path}: truncated: the header and the file size disagree ({head}); the recording "
+                "was cut short (an interrupted copy or recording?)"
+            )
 
 
 def _read_errors(sf: Any) -> tuple[type[BaseException], ...]:
