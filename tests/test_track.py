@@ -1,0 +1,147 @@
+"""End to end from recordings: room simulation -> GCC-PHAT pool -> RANSAC -> smoothing -> path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hyperfix
+import numpy as np
+import pytest
+from hyperfix.audio import GccSettings, tdoa_pool
+from hyperfix.io import read_estimates, read_sensors, read_truth
+from hyperfix.room import simulate_room, write_room
+from hyperfix.track import track, track_pool, true_tdoa_hit_rates
+
+from conftest import SEED
+
+FS = 48_000.0
+GCC = GccSettings(window=1024, hop=500)  # paper 000's 2048 / 1000 at 96 kHz, in time
+
+
+@pytest.fixture(scope="module")
+def room(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, hyperfix.room.RoomScene]:
+    """1.5 s of a moving source, RT60 0.4 s, SNR 20 dB, 48 kHz, written as rec.wav, S.csv, T.csv."""
+    d = tmp_path_factory.mktemp("room")
+    sc = simulate_room(duration=1.5, fs=FS, rt60=0.4, snr_db=20.0, seed=SEED + 3)
+    write_room(sc, d, window=GCC.window, hop=GCC.hop)
+    return d, sc
+
+
+def test_room_simulation_is_what_it_says(room) -> None:  # type: ignore[no-untyped-def]
+    d, sc = room
+    assert sc.signals.shape == (72_000, 12) and sc.signals.dtype == np.float32
+    assert abs(sc.rt60_measured - 0.4) < 0.05  # calibrated on the full-order response
+    assert np.abs(sc.signals).max() == pytest.approx(0.5, rel=1e-6)
+    truth = read_truth(d / "T.csv")
+    assert len(truth) == (72_000 - 1024) // 500 + 1
+    inside = (truth.position > sc.sensors.positions.min(0)) & (truth.position < sc.sensors.positions.max(0))
+    assert inside.all()
+    speed = np.linalg.norm(np.diff(truth.position, axis=0), axis=1) / (500 / FS)
+    assert 0.3 < np.median(speed) < 1.5
+    # the direct path is in the pool: far above chance, and more peaks find it more often
+    pool, _ = tdoa_pool(d / "rec.wav", sc.sensors, settings=GCC, warn=False)
+    hits = true_tdoa_hit_rates(pool, sc.sensors, truth, tolerance=2 * 343.0 / FS)
+    assert hits.shape == (4,) and (np.diff(hits) >= 0).all() and 0.1 < hits[0] and hits[3] < 1.0
+
+
+def test_track_reaches_the_issue_target_on_a_reverberant_room(room) -> None:  # type: ignore[no-untyped-def]
+    d, sc = room
+    res = track(d / "rec.wav", sc.sensors, settings=GCC, progress=False, warn=False, seed=SEED)
+    truth = read_truth(d / "T.csv")
+    err = res.errors(truth)
+    assert len(res) == len(truth) and res.ok.all()
+    assert np.mean(err < 0.15) >= 0.9, np.mean(err < 0.15)
+    assert np.median(err) < 0.02
+    # without smoothing RANSAC alone is worse (or equal), never better by a margin
+    raw = track(d / "rec.wav", sc.sensors, settings=GCC, progress=False, warn=False, smooth_path=False)
+    raw_err = raw.errors(truth)
+    assert raw.smoothed is None
+    assert np.mean(np.nan_to_num(raw_err, nan=1.0) < 0.15) <= np.mean(err < 0.15) + 1e-12
+    est = res.to_estimates()
+    assert est.n_inliers is not None and np.median(est.n_inliers[res.ok]) >= 8
+
+
+def test_track_pool_statuses_for_frames_without_candidates(room) -> None:  # type: ignore[no-untyped-def]
+    d, sc = room
+    pool, rep = tdoa_pool(d / "rec.wav", sc.sensors, settings=GCC, warn=False)
+    keep = pool.frame % 10 != 3  # frames 3, 13, ... have no candidates at all
+    sub = hyperfix.TdoaTable(pool.frame[keep], pool.i[keep], pool.j[keep], pool.z[keep], pool.score[keep], pool.time[keep])
+    res = track_pool(sc.sensors, sub, frames=np.arange(rep.n_frames), times=rep.frame_times, smooth_path=False)
+    gap = np.arange(rep.n_frames) % 10 == 3
+    assert (res.status[gap] == "underdetermined").all() and np.isnan(res.position[gap]).all()
+    assert res.ok[~gap].mean() > 0.5
+    with pytest.raises(hyperfix.InputError, match="region"):
+        track_pool(sc.sensors, sub, region=([0, 0], [1, 1]))
+    with pytest.raises(hyperfix.InputError, match="threshold"):
+        track_pool(sc.sensors, sub, threshold=0.0)
+
+
+def test_image_sources_are_kept_out_by_the_region(room) -> None:  # type: ignore[no-untyped-def]
+    d, sc = room
+    pool, rep = tdoa_pool(d / "rec.wav", sc.sensors, settings=GCC, warn=False)
+    truth = read_truth(d / "T.csv")
+    free = track_pool(sc.sensors, pool, times=rep.frame_times, region=None, smooth_path=False)
+    boxed = track_pool(sc.sensors, pool, times=rep.frame_times, smooth_path=False)
+    lo, hi = sc.sensors.positions.min(0) - 0.5, sc.sensors.positions.max(0) + 0.5
+    ok = boxed.ok
+    assert ((boxed.position[ok] >= lo) & (boxed.position[ok] <= hi)).all()
+    good = lambda r: np.mean(np.nan_to_num(r.errors(truth), nan=1.0) < 0.15)  # noqa: E731
+    assert good(boxed) >= good(free)
+
+
+def test_cli_simulate_room_then_track_per_microphone_files(tmp_path: Path, cli) -> None:  # type: ignore[no-untyped-def]
+    r = cli(
+        "simulate-room", "--out-dir", tmp_path, "--duration", "1.0", "--fs", "48000", "--rt60", "0.3",
+        "--window", "1024", "--hop", "500", "--per-microphone", "--seed", "5",
+    )  # fmt: skip
+    assert r.code == 0, r.err
+    wavs = sorted(tmp_path.glob("m*.wav"))
+    assert len(wavs) == 12
+    out = tmp_path / "path.csv"
+    r = cli(
+        "track", *wavs, "--sensors", tmp_path / "S.csv", "--window", "1024", "--hop", "500", "--truth",
+        tmp_path / "T.csv", "--out", out, "--plot", tmp_path / "p.png", "--html", tmp_path / "p.html",
+        "--pool-out", tmp_path / "pool.csv", "--no-progress",
+    )  # fmt: skip
+    assert r.code == 0, r.err
+    assert "% of frames within 15 cm" in r.out
+    within = float(r.out.split("true positions: ")[1].split(" %")[0])
+    assert within >= 90.0
+    est = read_estimates(out)
+    assert len(est) == len(read_truth(tmp_path / "T.csv")) and est.ok.all()
+    assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    html = (tmp_path / "p.html").read_text()
+    assert "<canvas" in html and '"mics"' in html
+    assert len(hyperfix.io.read_tdoa(tmp_path / "pool.csv", read_sensors(tmp_path / "S.csv"))) > 0
+
+
+def test_cli_track_bad_input_exits_2_and_writes_nothing(tmp_path: Path, cli, room) -> None:  # type: ignore[no-untyped-def]
+    d, sc = room
+    out = tmp_path / "path.csv"
+    few = tmp_path / "S11.csv"
+    hyperfix.io.write_sensors(few, sc.sensors)
+    base = ["track", d / "rec.wav", "--out", out, "--plot", tmp_path / "p.png"]
+    r = cli(*base, "--sensors", d / "S.csv", "--threshold", "-1")
+    assert r.code == 2 and "--threshold" in r.err
+    # 13 sensors for 12 channels
+    lines = few.read_text().splitlines()
+    few.write_text("\n".join([*lines, "m13,1,1,1"]) + "\n")
+    r = cli(*base, "--sensors", few)
+    assert r.code == 2 and "fewer channels than sensors" in r.err
+    r = cli(*base, "--sensors", d / "S.csv", "--max-lag", "5000")
+    assert r.code == 2 and "not smaller than --window" in r.err
+    assert not out.exists() and not (tmp_path / "p.png").exists()
+
+
+def test_audio_demo_runs_and_reports(tmp_path: Path) -> None:
+    import io
+
+    from hyperfix.demo import run_audio_demo
+
+    buf = io.StringIO()
+    demo = run_audio_demo(tmp_path, duration=1.2, seed=SEED, stream=buf, plot=True)
+    text = buf.getvalue()
+    assert "% of frames within 15 cm, median error" in text and "K=4" in text
+    assert demo.within >= 90.0 and demo.median < 0.02
+    for name in ("rec.wav", "S.csv", "T.csv", "path.csv", "track.png", "pool_pair.png", "errors.png", "track.html"):
+        assert (tmp_path / name).stat().st_size > 0, name
