@@ -47,6 +47,9 @@ REGION_RETRIES = 2
 #: JUMP_WINDOW_S (s) around it is not trusted as a start of the smoother.
 MAX_JUMP = 0.3
 JUMP_WINDOW_S = 0.25
+#: RANSAC iteration limit per frame: audio pools (264 candidates, ~90 % outliers) rarely stop
+#: early; 2000 iterations halve the time of 5000 with the same tracks on the demo room.
+RANSAC_ITERATIONS = 2000
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,7 +245,8 @@ def track_pool(
     pool_report : PoolReport, optional
         Kept in the result.
     **ransac
-        Further keywords of :func:`hyperfix.locate` (``confidence``, ``min_inliers``, ...).
+        Further keywords of :func:`hyperfix.locate` (``confidence``, ``min_inliers``,
+        ``ransac_max_iterations`` -- default 2000 here --, ...).
 
     Returns
     -------
@@ -277,6 +281,7 @@ def track_pool(
     sm: SmoothResult | None = None
     if pool.n_frames:
         t0 = time.perf_counter()
+        ransac.setdefault("ransac_max_iterations", RANSAC_ITERATIONS)
         opts = dict(method="ransac", threshold=thr, seed=seed, threads=threads, **ransac)
         per_frame = locate(sensors, pool, **opts)
         pos = per_frame.position.copy()
