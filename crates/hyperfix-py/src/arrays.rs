@@ -57,13 +57,14 @@ pub fn points<const D: usize>(
         .collect())
 }
 
-/// Measurements from parallel `i`, `j`, `z` arrays; indices must be non-negative.
+/// Measurements from parallel `i`, `j`, `z` arrays; indices must be non-negative. Reads the
+/// numpy buffers in place (no intermediate copies: a 100,000-frame batch is millions of rows).
 pub fn tdoas(
     i: &PyReadonlyArray1<'_, i64>,
     j: &PyReadonlyArray1<'_, i64>,
     z: &PyReadonlyArray1<'_, f64>,
 ) -> PyResult<Vec<Tdoa>> {
-    let (i, j, z) = (vec1(i), vec1(j), vec1(z));
+    let (i, j, z) = (i.as_array(), j.as_array(), z.as_array());
     if i.len() != j.len() || i.len() != z.len() {
         return Err(input_error(format!(
             "i, j, z: lengths differ ({}, {}, {})",
@@ -72,20 +73,86 @@ pub fn tdoas(
             z.len()
         )));
     }
-    i.iter()
-        .zip(&j)
-        .zip(&z)
-        .enumerate()
-        .map(|(k, ((&a, &b), &zz))| {
-            if a < 0 || b < 0 {
-                Err(input_error(format!(
-                    "measurement {k}: negative sensor index (i = {a}, j = {b})"
-                )))
-            } else {
-                Ok(Tdoa::new(a as usize, b as usize, zz))
-            }
-        })
-        .collect()
+    let mut out = Vec::with_capacity(i.len());
+    for (k, ((&a, &b), &zz)) in i.iter().zip(j.iter()).zip(z.iter()).enumerate() {
+        if a < 0 || b < 0 {
+            return Err(input_error(format!(
+                "measurement {k}: negative sensor index (i = {a}, j = {b})"
+            )));
+        }
+        out.push(Tdoa::new(a as usize, b as usize, zz));
+    }
+    Ok(out)
+}
+
+/// The `i`, `j`, `z` columns of a batch, read in place (contiguous) or copied once (strided), so
+/// the conversion to measurements can run in parallel without the GIL.
+pub struct Columns<'a> {
+    i: std::borrow::Cow<'a, [i64]>,
+    j: std::borrow::Cow<'a, [i64]>,
+    z: std::borrow::Cow<'a, [f64]>,
+}
+
+fn column<'a, T: numpy::Element + Copy + Send + Sync>(
+    a: &'a PyReadonlyArray1<'_, T>,
+) -> std::borrow::Cow<'a, [T]> {
+    match a.as_slice() {
+        Ok(s) => std::borrow::Cow::Borrowed(s),
+        Err(_) => std::borrow::Cow::Owned(vec1(a)),
+    }
+}
+
+impl<'a> Columns<'a> {
+    /// Checks the lengths.
+    pub fn new(
+        i: &'a PyReadonlyArray1<'_, i64>,
+        j: &'a PyReadonlyArray1<'_, i64>,
+        z: &'a PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Self> {
+        let c = Columns {
+            i: column(i),
+            j: column(j),
+            z: column(z),
+        };
+        if c.i.len() != c.j.len() || c.i.len() != c.z.len() {
+            return Err(input_error(format!(
+                "i, j, z: lengths differ ({}, {}, {})",
+                c.i.len(),
+                c.j.len(),
+                c.z.len()
+            )));
+        }
+        Ok(c)
+    }
+
+    /// The measurements, built in parallel on the current rayon pool.
+    pub fn to_tdoas(&self) -> PyResult<Vec<Tdoa>> {
+        use rayon::prelude::*;
+        if let Some(k) = (0..self.i.len())
+            .into_par_iter()
+            .find_first(|&k| self.i[k] < 0 || self.j[k] < 0)
+        {
+            return Err(input_error(format!(
+                "measurement {k}: negative sensor index (i = {}, j = {})",
+                self.i[k], self.j[k]
+            )));
+        }
+        Ok((0..self.i.len())
+            .into_par_iter()
+            .map(|k| Tdoa::new(self.i[k] as usize, self.j[k] as usize, self.z[k]))
+            .collect())
+    }
+}
+
+/// Frames from already-copied CSR offsets and measurements.
+pub fn frames_from(off: Vec<i64>, tdoas: Vec<Tdoa>, scores: Option<Vec<f64>>) -> PyResult<Frames> {
+    if let Some(k) = off.iter().position(|&o| o < 0) {
+        return Err(input_error(format!(
+            "offsets[{k}] is negative ({})",
+            off[k]
+        )));
+    }
+    Frames::new(off.into_iter().map(|o| o as usize).collect(), tdoas, scores).map_err(to_pyerr)
 }
 
 /// Frames from CSR offsets and flat measurements.

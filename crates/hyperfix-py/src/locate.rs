@@ -10,6 +10,7 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use rayon::prelude::*;
 
 /// Robust-estimation keyword options, gathered so the signatures stay readable.
 #[derive(Clone, Copy, Debug)]
@@ -81,92 +82,139 @@ fn options(
     })
 }
 
-/// Struct-of-arrays view of many estimates, as a dict of numpy arrays.
-fn batch_to_dict<'py, const D: usize>(
-    py: Python<'py>,
-    est: &[Estimate<D>],
-    n_meas: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let f = est.len();
-    let mut pos = Array2::<f64>::from_elem((f, D), f64::NAN);
-    let mut cov = Array3::<f64>::from_elem((f, D, D), f64::NAN);
-    let mut cost = Array1::<f64>::from_elem(f, f64::NAN);
-    let mut status = Array1::<u8>::zeros(f);
-    let mut iterations = Array1::<i64>::zeros(f);
-    let mut n_used = Array1::<i64>::zeros(f);
-    let mut residuals = Array1::<f64>::from_elem(n_meas, f64::NAN);
-    let mut n_candidates = Array1::<i64>::zeros(f);
-    let mut n_inliers = Array1::<i64>::zeros(f);
-    let mut inlier = Array1::<bool>::from_elem(n_meas, false);
-    let mut notes: Vec<String> = Vec::with_capacity(f);
-    for (k, e) in est.iter().enumerate() {
-        if let Some(p) = e.position {
-            for c in 0..D {
-                pos[(k, c)] = p[c];
-            }
-        }
-        if let Some(cv) = e.covariance {
-            for a in 0..D {
-                for b in 0..D {
-                    cov[(k, a, b)] = cv[(a, b)];
+/// Struct-of-arrays view of many estimates. Built inside the rayon pool with the GIL released:
+/// the per-measurement arrays (residuals, inlier flags) are filled in parallel, frame by frame.
+struct BatchArrays {
+    position: Array2<f64>,
+    covariance: Array3<f64>,
+    cost: Array1<f64>,
+    status: Array1<u8>,
+    iterations: Array1<i64>,
+    n_used: Array1<i64>,
+    n_candidates: Array1<i64>,
+    n_inliers: Array1<i64>,
+    notes: Vec<&'static str>,
+    residuals: Vec<f64>,
+    inlier: Vec<bool>,
+    candidates: Array2<f64>,
+    candidate_offsets: Vec<i64>,
+}
+
+/// Splits `buf` into consecutive chunks of the given lengths.
+fn split_by<'a, T>(mut buf: &'a mut [T], lens: impl Iterator<Item = usize>) -> Vec<&'a mut [T]> {
+    let mut out = Vec::new();
+    for n in lens {
+        let (a, b) = buf.split_at_mut(n.min(buf.len()));
+        out.push(a);
+        buf = b;
+    }
+    out
+}
+
+impl BatchArrays {
+    fn new<const D: usize>(est: &[Estimate<D>], frames: &hyperfix::Frames) -> Self {
+        let f = est.len();
+        let n_meas = frames.all_tdoas().len();
+        let mut position = Array2::<f64>::from_elem((f, D), f64::NAN);
+        let mut covariance = Array3::<f64>::from_elem((f, D, D), f64::NAN);
+        let mut cost = Array1::<f64>::from_elem(f, f64::NAN);
+        let mut status = Array1::<u8>::zeros(f);
+        let mut iterations = Array1::<i64>::zeros(f);
+        let mut n_used = Array1::<i64>::zeros(f);
+        let mut n_candidates = Array1::<i64>::zeros(f);
+        let mut n_inliers = Array1::<i64>::zeros(f);
+        let mut notes = Vec::with_capacity(f);
+        let total: usize = est.iter().map(|e| e.candidates.len()).sum();
+        let mut candidates = Array2::<f64>::zeros((total, D));
+        let mut candidate_offsets = Vec::with_capacity(f + 1);
+        candidate_offsets.push(0i64);
+        let mut c = 0;
+        for (k, e) in est.iter().enumerate() {
+            if let Some(p) = e.position {
+                for a in 0..D {
+                    position[(k, a)] = p[a];
                 }
             }
-        }
-        cost[k] = e.cost;
-        status[k] = e.status as u8;
-        iterations[k] = e.iterations as i64;
-        n_used[k] = e.n_used as i64;
-        n_candidates[k] = e.candidates.len() as i64;
-        n_inliers[k] = e.inliers.len() as i64;
-        notes.push(e.note.unwrap_or("").to_string());
-    }
-    let d = PyDict::new(py);
-    d.set_item("position", pos.into_pyarray(py))?;
-    d.set_item("covariance", cov.into_pyarray(py))?;
-    d.set_item("cost", cost.into_pyarray(py))?;
-    d.set_item("status", status.into_pyarray(py))?;
-    d.set_item("iterations", iterations.into_pyarray(py))?;
-    d.set_item("n_used", n_used.into_pyarray(py))?;
-    d.set_item("n_candidates", n_candidates.into_pyarray(py))?;
-    d.set_item("notes", notes)?;
-    // Residuals and inlier flags are per input measurement, frames contiguous in input order.
-    let mut at = 0;
-    for e in est {
-        let n = e.residuals.len();
-        for (k, r) in e.residuals.iter().enumerate() {
-            residuals[at + k] = *r;
-        }
-        for &row in &e.inliers {
-            if at + row < n_meas {
-                inlier[at + row] = true;
+            if let Some(cv) = e.covariance {
+                for a in 0..D {
+                    for b in 0..D {
+                        covariance[(k, a, b)] = cv[(a, b)];
+                    }
+                }
             }
-        }
-        at += n;
-    }
-    // Minimal-solver candidates, flat with per-frame offsets.
-    let mut cand_offsets = Vec::with_capacity(f + 1);
-    cand_offsets.push(0i64);
-    let total: usize = est.iter().map(|e| e.candidates.len()).sum();
-    let mut cands = Array2::<f64>::zeros((total, D));
-    let mut c = 0;
-    for e in est {
-        for p in &e.candidates {
-            for a in 0..D {
-                cands[(c, a)] = p[a];
+            cost[k] = e.cost;
+            status[k] = e.status as u8;
+            iterations[k] = e.iterations as i64;
+            n_used[k] = e.n_used as i64;
+            n_candidates[k] = e.candidates.len() as i64;
+            n_inliers[k] = e.inliers.len() as i64;
+            notes.push(e.note.unwrap_or(""));
+            for p in &e.candidates {
+                for a in 0..D {
+                    candidates[(c, a)] = p[a];
+                }
+                c += 1;
             }
-            c += 1;
+            candidate_offsets.push(c as i64);
         }
-        cand_offsets.push(c as i64);
+        // Per-measurement arrays: failed frames keep NaN residuals and no inliers.
+        let mut residuals = vec![f64::NAN; n_meas];
+        let mut inlier = vec![false; n_meas];
+        let lens = || (0..f).map(|k| frames.tdoas(k).len());
+        split_by(&mut residuals, lens())
+            .into_par_iter()
+            .zip(split_by(&mut inlier, lens()).into_par_iter())
+            .zip(est.par_iter())
+            .for_each(|((res, inl), e)| {
+                if e.residuals.len() == res.len() {
+                    res.copy_from_slice(&e.residuals);
+                }
+                for &row in &e.inliers {
+                    if let Some(x) = inl.get_mut(row) {
+                        *x = true;
+                    }
+                }
+            });
+        BatchArrays {
+            position,
+            covariance,
+            cost,
+            status,
+            iterations,
+            n_used,
+            n_candidates,
+            n_inliers,
+            notes,
+            residuals,
+            inlier,
+            candidates,
+            candidate_offsets,
+        }
     }
-    d.set_item("candidates", cands.into_pyarray(py))?;
-    d.set_item(
-        "candidate_offsets",
-        Array1::from_vec(cand_offsets).into_pyarray(py),
-    )?;
-    d.set_item("n_inliers", n_inliers.into_pyarray(py))?;
-    d.set_item("inlier", inlier.into_pyarray(py))?;
-    d.set_item("residuals", residuals.into_pyarray(py))?;
-    Ok(d)
+
+    fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("position", self.position.into_pyarray(py))?;
+        d.set_item("covariance", self.covariance.into_pyarray(py))?;
+        d.set_item("cost", self.cost.into_pyarray(py))?;
+        d.set_item("status", self.status.into_pyarray(py))?;
+        d.set_item("iterations", self.iterations.into_pyarray(py))?;
+        d.set_item("n_used", self.n_used.into_pyarray(py))?;
+        d.set_item("n_candidates", self.n_candidates.into_pyarray(py))?;
+        d.set_item("notes", self.notes)?;
+        d.set_item("candidates", self.candidates.into_pyarray(py))?;
+        d.set_item(
+            "candidate_offsets",
+            Array1::from_vec(self.candidate_offsets).into_pyarray(py),
+        )?;
+        d.set_item("n_inliers", self.n_inliers.into_pyarray(py))?;
+        d.set_item("inlier", Array1::from_vec(self.inlier).into_pyarray(py))?;
+        d.set_item(
+            "residuals",
+            Array1::from_vec(self.residuals).into_pyarray(py),
+        )?;
+        Ok(d)
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -183,27 +231,24 @@ fn run_batch<'py, const D: usize>(
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = arrays::sensors::<D>(sensors)?;
-    let t = arrays::tdoas(i, j, z)?;
-    let n_meas = t.len();
-    let fr = arrays::frames(offsets, t, scores.map(arrays::vec1))?;
     let st: Option<Vec<Point<D>>> = starts
         .map(|a| arrays::points::<D>("starts", a))
         .transpose()?;
+    let off = arrays::vec1(offsets);
+    let sc = scores.map(arrays::vec1);
+    let columns = arrays::Columns::new(i, j, z)?;
     let out = py.detach(|| {
-        with_threads(threads, || {
-            hyperfix::locate_batch(&s, &fr, &opts, st.as_deref())
+        with_threads(threads, || -> Result<BatchArrays, PyErr> {
+            let t = columns.to_tdoas()?;
+            let fr = arrays::frames_from(off, t, sc)?;
+            let est = hyperfix::locate_batch(&s, &fr, &opts, st.as_deref()).map_err(to_pyerr)?;
+            let arrays = BatchArrays::new(&est, &fr);
+            // Dropping 10^5 estimates (each with its own vectors) in parallel as well.
+            est.into_par_iter().for_each(drop);
+            Ok(arrays)
         })
-    })?;
-    let est = out.map_err(to_pyerr)?;
-    // Residual slots of failed frames: pad so the flat array lines up with the input.
-    let mut padded = Vec::with_capacity(est.len());
-    for (k, mut e) in est.into_iter().enumerate() {
-        if e.residuals.is_empty() {
-            e.residuals = vec![f64::NAN; fr.tdoas(k).len()];
-        }
-        padded.push(e);
-    }
-    batch_to_dict(py, &padded, n_meas)
+    })??;
+    out.into_dict(py)
 }
 
 /// Locate every frame. See `hyperfix.locate` for the documented Python API.

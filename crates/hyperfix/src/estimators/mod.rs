@@ -361,7 +361,7 @@ pub fn locate_batch<const D: usize>(
     opts: &LocateOptions,
     starts: Option<&[Point<D>]>,
 ) -> Result<Vec<Estimate<D>>> {
-    validate_tdoas(sensors.len(), frames.all_tdoas())?;
+    validate_tdoas_par(sensors.len(), frames.all_tdoas())?;
     opts.validate(sensors.len(), frames.has_scores())?;
     if let Some(st) = starts {
         if st.len() != frames.len() {
@@ -395,6 +395,44 @@ pub fn locate_batch<const D: usize>(
             )
         })
         .collect())
+}
+
+/// [`validate_tdoas`] over chunks in parallel; reports the first bad measurement, as the serial
+/// check would.
+fn validate_tdoas_par(n_sensors: usize, tdoas: &[Tdoa]) -> Result<()> {
+    const CHUNK: usize = 1 << 16;
+    let bad = tdoas
+        .par_chunks(CHUNK)
+        .enumerate()
+        .find_first(|(_, c)| validate_tdoas(n_sensors, c).is_err())
+        .map(|(k, _)| k * CHUNK);
+    match bad {
+        Some(start) => {
+            let end = (start + CHUNK).min(tdoas.len());
+            // Re-run on the chunk for the error, then shift its index to the whole batch.
+            match validate_tdoas(n_sensors, &tdoas[start..end]) {
+                Err(Error::InvalidPair {
+                    index,
+                    i,
+                    j,
+                    reason,
+                }) => Err(Error::InvalidPair {
+                    index: index + start,
+                    i,
+                    j,
+                    reason,
+                }),
+                Err(Error::NonFinite { name, index, value }) => Err(Error::NonFinite {
+                    name,
+                    index: index + start,
+                    value,
+                }),
+                Err(e) => Err(e),
+                Ok(()) => Ok(()),
+            }
+        }
+        None => Ok(()),
+    }
 }
 
 /// Number of distinct sensors in the largest connected component of the pair graph.
