@@ -11,6 +11,12 @@
 //! hyperfix sign (algorithms.md §10 step 3). The correlation is normalised by the number of
 //! active bins, so an exact, fully overlapping delay scores 1.
 //!
+//! The spectral arithmetic (FFTs, whitening, cross-spectra, correlations) runs in `f32`, the
+//! precision of the samples: a whitened spectrum has unit magnitudes, and single precision
+//! leaves the correlation accurate to ~1e-6, far below what the parabolic interpolation needs
+//! (lags, scores, `z` and everything downstream are `f64`). It halves the memory traffic of the
+//! 66 inverse FFTs per frame that dominate the cost.
+//!
 //! Each pair has its own lag bound (from the geometry, `ceil(||r_i - r_j|| fs / c) + margin`,
 //! see [`geometric_lag_bounds`]); its K strongest separated local maxima are refined to
 //! sub-sample lags ([`super::peaks`]) and their correlation values kept as `score`.
@@ -200,13 +206,13 @@ impl GccPool {
 
 /// One thread's buffers for [`GccPhat::frame_into`].
 pub struct GccScratch {
-    time: Vec<f64>,
-    spectra: Vec<Complex<f64>>,
-    cross: Vec<Complex<f64>>,
-    corr: Vec<f64>,
-    lags: Vec<f64>,
-    fwd_scratch: Vec<Complex<f64>>,
-    inv_scratch: Vec<Complex<f64>>,
+    time: Vec<f32>,
+    spectra: Vec<Complex<f32>>,
+    cross: Vec<Complex<f32>>,
+    corr: Vec<f32>,
+    lags: Vec<f32>,
+    fwd_scratch: Vec<Complex<f32>>,
+    inv_scratch: Vec<Complex<f32>>,
     peaks: Vec<Peak>,
     peak_scratch: PeakScratch,
     /// Silent flag of each channel in the last frame.
@@ -222,11 +228,11 @@ pub struct GccPhat {
     max_lags: Vec<usize>,
     lmax: usize,
     nfft: usize,
-    taper: Vec<f64>,
+    taper: Vec<f32>,
     bins: (usize, usize),
     norm: f64,
-    fwd: Arc<dyn RealToComplex<f64>>,
-    inv: Arc<dyn ComplexToReal<f64>>,
+    fwd: Arc<dyn RealToComplex<f32>>,
+    inv: Arc<dyn ComplexToReal<f32>>,
 }
 
 /// The smallest `2^a` or `3 * 2^a` that is at least `n`.
@@ -365,9 +371,14 @@ impl GccPhat {
                 }
             })
             .sum();
-        let mut planner = RealFftPlanner::<f64>::new();
+        let mut planner = RealFftPlanner::<f32>::new();
         Ok(GccPhat {
-            taper: opts.window.coefficients(w),
+            taper: opts
+                .window
+                .coefficients(w)
+                .into_iter()
+                .map(|v| v as f32)
+                .collect(),
             fwd: planner.plan_fft_forward(nfft),
             inv: planner.plan_fft_inverse(nfft),
             opts,
@@ -481,11 +492,11 @@ impl GccPhat {
         let nbins = self.nfft / 2 + 1;
         let (b0, b1) = self.bins;
         for c in 0..nc {
-            let mut sum = 0.0;
+            let mut sum = 0.0f64;
             for t in 0..w {
-                let v = samples[(start + t) * nc + c] as f64;
+                let v = samples[(start + t) * nc + c];
                 scratch.time[t] = v;
-                sum += v;
+                sum += v as f64;
             }
             if !sum.is_finite() {
                 let t = (0..w)
@@ -497,11 +508,11 @@ impl GccPhat {
                     value: samples[(start + t) * nc + c] as f64,
                 });
             }
-            let mean = sum / w as f64;
-            let mut energy = 0.0;
+            let mean = (sum / w as f64) as f32;
+            let mut energy = 0.0f64;
             for t in 0..w {
                 let v = scratch.time[t] - mean;
-                energy += v * v;
+                energy += (v as f64) * (v as f64);
                 scratch.time[t] = v * self.taper[t];
             }
             scratch.time[w..].fill(0.0);
@@ -515,8 +526,12 @@ impl GccPhat {
                 .process_with_scratch(&mut scratch.time, spec, &mut scratch.fwd_scratch)
                 .map_err(|_| Error::Internal("forward FFT length mismatch"))?;
             // |x| by sqrt(re² + im²): `Complex::norm` is `hypot`, several times slower
-            let peak = spec.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max).sqrt();
-            let eps = (self.opts.epsilon * peak).max(f64::MIN_POSITIVE);
+            let peak = spec
+                .iter()
+                .map(|x| x.norm_sqr())
+                .fold(0.0f32, f32::max)
+                .sqrt();
+            let eps = ((self.opts.epsilon as f32) * peak).max(f32::MIN_POSITIVE);
             for (b, x) in spec.iter_mut().enumerate() {
                 if b < b0 || b > b1 {
                     *x = Complex::new(0.0, 0.0);
@@ -547,7 +562,7 @@ impl GccPhat {
                 .map_err(|_| Error::Internal("inverse FFT length mismatch"))?;
             let l = self.max_lags[p];
             let centre = l + 1;
-            let inv_norm = 1.0 / self.norm;
+            let inv_norm = (1.0 / self.norm) as f32;
             // lags -(l+1)..=-1 sit at the end of the IFFT, 0..=l+1 at its start
             let (neg, pos) = scratch.lags[..2 * l + 3].split_at_mut(centre);
             for (d, &v) in neg.iter_mut().zip(&scratch.corr[n - centre..]) {
@@ -735,13 +750,17 @@ mod tests {
         assert_eq!(pool.len(), 4 * frames);
         for f in 0..frames {
             let l = &pool.lag[4 * f..4 * f + 4];
-            assert!((l[0] + l[1]).abs() < 1e-9 && (l[2] + l[3]).abs() < 1e-9);
+            // single-precision spectra: mirrored to far below a thousandth of a sample
+            assert!(
+                (l[0] + l[1]).abs() < 1e-4 && (l[2] + l[3]).abs() < 1e-4,
+                "{l:?}"
+            );
             assert!(
                 (l[0] - 52.9).abs() < 0.2 && (l[2] - (5.0 - 12.3)).abs() < 0.2,
                 "{l:?}"
             );
             // identical spectra up to conjugation: the same score
-            assert!((pool.score[4 * f] - pool.score[4 * f + 1]).abs() < 1e-9);
+            assert!((pool.score[4 * f] - pool.score[4 * f + 1]).abs() < 1e-6);
         }
         assert!((g.lag_to_z(96.0, 343.0) - 0.343).abs() < 1e-12);
     }

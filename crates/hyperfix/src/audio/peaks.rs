@@ -127,6 +127,28 @@ impl PeakOptions {
     }
 }
 
+/// A correlation value type: `f32` (the GCC-PHAT engine) or `f64`.
+pub trait PeakValue: Copy + PartialOrd + Into<f64> {
+    /// Minus infinity.
+    const NEG_INFINITY: Self;
+    /// Nearest value of this type.
+    fn from_f64(v: f64) -> Self;
+}
+
+impl PeakValue for f32 {
+    const NEG_INFINITY: Self = f32::NEG_INFINITY;
+    fn from_f64(v: f64) -> Self {
+        v as f32
+    }
+}
+
+impl PeakValue for f64 {
+    const NEG_INFINITY: Self = f64::NEG_INFINITY;
+    fn from_f64(v: f64) -> Self {
+        v
+    }
+}
+
 /// Reusable buffer of [`top_peaks_into`] (no allocation once warm).
 #[derive(Clone, Debug, Default)]
 pub struct PeakScratch {
@@ -141,8 +163,8 @@ pub struct PeakScratch {
 ///
 /// # Errors
 /// [`Error::Shape`] when `r` does not hold `centre ± (max_lag + 1)`.
-pub fn top_peaks_into(
-    r: &[f64],
+pub fn top_peaks_into<T: PeakValue>(
+    r: &[T],
     centre: usize,
     max_lag: usize,
     opts: &PeakOptions,
@@ -163,9 +185,9 @@ pub fn top_peaks_into(
     let best = &mut scratch.best;
     best.clear();
     // Values below `floor` (or equal to it once `best` is full) cannot enter; most of the window
-    // is skipped eight lags at a time.
-    const BLOCK: usize = 8;
-    let mut floor = opts.min_value;
+    // is skipped sixteen lags at a time.
+    const BLOCK: usize = 16;
+    let mut floor = T::from_f64(opts.min_value);
     let mut full = false;
     let (lo, hi) = (centre - max_lag, centre + max_lag + 1);
     let mut start = lo;
@@ -175,9 +197,13 @@ pub fn top_peaks_into(
         // (non-short-circuit `&`, so the test vectorises)
         if full {
             let mut any = false;
-            for k in start..end {
-                let y = r[k];
-                any |= (y > floor) & (y > r[k - 1]) & (y >= r[k + 1]);
+            let (left, mid, right) = (
+                &r[start - 1..end - 1],
+                &r[start..end],
+                &r[start + 1..end + 1],
+            );
+            for ((&x0, &y), &x1) in left.iter().zip(mid).zip(right) {
+                any |= (y > floor) & (y > x0) & (y >= x1);
             }
             if !any {
                 start = end;
@@ -192,12 +218,13 @@ pub fn top_peaks_into(
             if full {
                 best.pop();
             }
-            let at = best.partition_point(|&(v, _)| v >= y);
-            best.insert(at, (y, k));
+            let yv: f64 = y.into();
+            let at = best.partition_point(|&(v, _)| v >= yv);
+            best.insert(at, (yv, k));
             if best.len() == keep {
                 full = true;
                 if let Some(&(last, _)) = best.last() {
-                    floor = last;
+                    floor = T::from_f64(last);
                 }
             }
         }
@@ -213,7 +240,12 @@ pub fn top_peaks_into(
             continue;
         }
         taken.push(k);
-        let (d, v) = refine(r[k - 1], r[k], r[k + 1], opts.interpolation);
+        let (d, v) = refine(
+            r[k - 1].into(),
+            r[k].into(),
+            r[k + 1].into(),
+            opts.interpolation,
+        );
         out.push(Peak {
             lag: k as f64 - centre as f64 + d,
             value: v,
