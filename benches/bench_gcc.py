@@ -8,7 +8,7 @@ within ±800 samples, the 4 strongest local maxima per pair (66 pairs), paraboli
 * ``baseline``: what a numpy/scipy user would write, vectorised per frame: ``scipy.fft.rfft`` of
   the 12 channels (one FFT per channel), PHAT cross-spectra of all 66 pairs, one batched
   ``irfft``, local maxima, top 4, parabolic interpolation;
-* ``--hour``: a one-hour 12-channel 96 kHz 16-bit WAV written to a temporary directory, pooled
+* ``--hour``: a one-hour 12-channel 96 kHz 16-bit WAV (RF64, 8.3 GB) written to a temporary directory, pooled
   in a subprocess by ``tdoa_pool`` with a counting sink; reports its wall time and peak RSS.
 
 Run: ``.venv/bin/python benches/bench_gcc.py [--seconds 20] [--baseline-seconds 5] [--hour]``.
@@ -148,7 +148,8 @@ def hour(d: Path) -> tuple[float, float, int, int]:
     path = d / "hour.wav"
     block = recording(10.0, seed=5)
     q = np.clip(block, -1, 1)
-    with sf.SoundFile(str(path), "w", FS, CHANNELS, subtype="PCM_16") as f:
+    # RF64: a plain WAV header cannot describe more than 4 GiB
+    with sf.SoundFile(str(path), "w", FS, CHANNELS, subtype="PCM_16", format="RF64") as f:
         for _ in range(360):
             f.write(q)
     out = subprocess.run(
@@ -156,7 +157,7 @@ def hour(d: Path) -> tuple[float, float, int, int]:
     ).stdout.split()
     path.unlink()
     frames, cands, dt, rss = int(out[0]), int(out[1]), float(out[2]), int(out[3])
-    del frames
+    assert frames == (3600 * FS - WINDOW) // HOP + 1, frames
     return 3600.0, dt, rss, cands
 
 

@@ -175,9 +175,19 @@ def open_recording(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     )
 
 
+#: A plain RIFF/WAV header counts bytes in 32 bits.
+WAV_MAX_BYTES = 2**32
+
+
 def _check_chunks(path: Path, info: Any) -> None:
     """A WAV/AIFF whose header announces more data than the file holds (libsndfile reads what is
-    there and notes "should be" in its log): a truncated file, an error rather than a silent cut."""
+    there and notes "should be" in its log): a truncated file, an error rather than a silent cut.
+    A plain WAV larger than 4 GiB cannot state its length (RF64 and W64 can): also an error."""
+    if str(getattr(info, "format", "")) == "WAV" and path.stat().st_size > WAV_MAX_BYTES:
+        raise InputError(
+            f"{path}: a plain WAV file larger than 4 GiB ({path.stat().st_size} bytes) cannot state its "
+            "length, so only part of it would be read; convert it to RF64, W64 or one file per channel"
+        )
     for line in str(getattr(info, "extra_info", "")).splitlines():
         head = line.strip()
         if head.startswith(("data", "SSND", "RIFF", "FORM")) and "should be" in head:
