@@ -27,7 +27,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from hyperfix import _core
 
 FS = 96_000
@@ -103,9 +102,8 @@ def baseline(x: np.ndarray, workers: int) -> tuple[float, int]:
 
 
 def run_file(x: np.ndarray, d: Path, threads: int | None) -> float:
-    import soundfile as sf
-
     import hyperfix
+    import soundfile as sf
     from hyperfix.audio import GccSettings, tdoa_pool
 
     path = d / "bench.wav"
@@ -165,23 +163,38 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="audio for the core and the file runs")
     ap.add_argument("--baseline-seconds", type=float, default=4.0, help="audio for the numpy/scipy baseline")
-    ap.add_argument("--hour", action="store_true", help="also the one-hour file (writes 8.3 GB to a temp dir)")
+    ap.add_argument(
+        "--hour", action="store_true", help="also the one-hour file (writes 8.3 GB to a temp dir)"
+    )
     args = ap.parse_args()
     x = recording(args.seconds)
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; python {platform.python_version()}")
-    print(f"GCC-PHAT, 12 channels at 96 kHz, window {WINDOW}, hop {HOP}, lags ±{LAG}, {PEAKS} peaks, 66 pairs\n")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; python {platform.python_version()}"
+    )
+    print(
+        f"GCC-PHAT, 12 channels at 96 kHz, window {WINDOW}, hop {HOP}, lags ±{LAG}, {PEAKS} peaks, 66 pairs\n"
+    )
     rows = []
     for th in (1, 2):
         run_core(x[: FS * 2], th)  # warm-up
         dt, _ = run_core(x, th)
-        rows.append((f"hyperfix core, {th} thread{'s' if th > 1 else ''}", args.seconds / dt, dt, args.seconds))
+        rows.append(
+            (f"hyperfix core, {th} thread{'s' if th > 1 else ''}", args.seconds / dt, dt, args.seconds)
+        )
     with tempfile.TemporaryDirectory() as tmp:
         dt = run_file(x, Path(tmp), 2)
         rows.append(("hyperfix tdoa_pool from a WAV file, 2 threads", args.seconds / dt, dt, args.seconds))
         xb = x[: int(args.baseline_seconds * FS)]
         for w in (1, 2):
             dt, _ = baseline(xb, w)
-            rows.append((f"numpy/scipy baseline, scipy.fft workers={w}", args.baseline_seconds / dt, dt, args.baseline_seconds))
+            rows.append(
+                (
+                    f"numpy/scipy baseline, scipy.fft workers={w}",
+                    args.baseline_seconds / dt,
+                    dt,
+                    args.baseline_seconds,
+                )
+            )
         core2 = rows[1][1]
         print("| run | audio (s) | wall (s) | x real time |")
         print("|---|---:|---:|---:|")

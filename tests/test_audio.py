@@ -9,10 +9,9 @@ import hyperfix
 import numpy as np
 import pytest
 import soundfile as sf
+from conftest import SEED
 from hyperfix.audio import AudioWarning, GccSettings, open_recording, tdoa_pool
 from hyperfix.io import read_tdoa
-
-from conftest import SEED
 
 FS = 96_000
 C = 343.0
@@ -144,7 +143,9 @@ def test_bad_recordings_are_input_errors(tmp_path: Path, mics) -> None:  # type:
     with pytest.raises(hyperfix.InputError, match="lengths differ.*6000.*5000"):
         open_recording([tmp_path / "a.wav", shorter])
     two = write(tmp_path / "two.wav", x[:, :2])
-    with pytest.raises(hyperfix.InputError, match="fewer channels than sensors: the recording has 2 channels"):
+    with pytest.raises(
+        hyperfix.InputError, match="fewer channels than sensors: the recording has 2 channels"
+    ):
         tdoa_pool(two, mics)
     with pytest.raises(hyperfix.InputError, match="channels\\[1\\] = 5"):
         tdoa_pool(good, mics, channels=[0, 5, 1])
@@ -153,7 +154,9 @@ def test_bad_recordings_are_input_errors(tmp_path: Path, mics) -> None:  # type:
     with pytest.raises(hyperfix.InputError, match="not smaller than the window"):
         GccSettings(window=1024, max_lag=1024)
     far = hyperfix.SensorTable(["a", "b", "c"], [[0, 0, 0], [20.0, 0, 0], [0, 1, 0]])
-    with pytest.raises(hyperfix.InputError, match="sensors b and c .5613 samples.*not smaller than the window"):
+    with pytest.raises(
+        hyperfix.InputError, match="sensors b and c .5613 samples.*not smaller than the window"
+    ):
         tdoa_pool(good, far)
     with pytest.raises(hyperfix.InputError, match="shorter than one window"):
         tdoa_pool(write(tmp_path / "tiny.wav", x[:1000]), mics)
@@ -165,7 +168,17 @@ def test_cli_tdoa_writes_a_pool_that_locate_reads(tmp_path: Path, cli, mics) -> 
     rng = np.random.default_rng(SEED + 7)
     rec = write(tmp_path / "r.wav", delayed(9000, [1.0, -4.0, 6.5], rng))
     write_sensors(tmp_path / "S.csv", mics)
-    r = cli("tdoa", rec, "--sensors", tmp_path / "S.csv", "--peaks", "2", "--no-progress", "--out", tmp_path / "p.csv")
+    r = cli(
+        "tdoa",
+        rec,
+        "--sensors",
+        tmp_path / "S.csv",
+        "--peaks",
+        "2",
+        "--no-progress",
+        "--out",
+        tmp_path / "p.csv",
+    )
     assert r.code == 0, r.err
     assert "7 frames, 42 candidates" in r.out and "x real time" in r.out
     pool = read_tdoa(tmp_path / "p.csv", hyperfix.io.read_sensors(tmp_path / "S.csv"))
@@ -173,7 +186,10 @@ def test_cli_tdoa_writes_a_pool_that_locate_reads(tmp_path: Path, cli, mics) -> 
     best = pool.z[(pool.i == 0) & (pool.j == 1)][::2]
     np.testing.assert_allclose(best * FS / C, 5.0, atol=0.2)
     r = cli("tdoa", rec, "--sensors", tmp_path / "S.csv", "--out", tmp_path / "p.csv.gz", "--no-progress")
-    assert r.code == 0 and read_tdoa(tmp_path / "p.csv.gz", hyperfix.io.read_sensors(tmp_path / "S.csv")).n_frames == 7
+    assert (
+        r.code == 0
+        and read_tdoa(tmp_path / "p.csv.gz", hyperfix.io.read_sensors(tmp_path / "S.csv")).n_frames == 7
+    )
 
 
 @pytest.mark.parametrize(
@@ -206,3 +222,16 @@ def test_cli_tdoa_truncated_file_exits_2_and_leaves_nothing(tmp_path: Path, cli,
     r = cli("tdoa", bad, "--sensors", tmp_path / "S.csv", "--out", tmp_path / "p.csv")
     assert r.code == 2 and "truncated" in r.err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["S.csv", "bad.wav", "good.wav"]
+
+
+def test_a_plain_wav_over_4_gib_is_an_error(tmp_path: Path) -> None:
+    from types import SimpleNamespace
+
+    from hyperfix.audio import _check_chunks
+
+    big = tmp_path / "big.wav"
+    with open(big, "wb") as f:
+        f.truncate(2**32 + 1)  # sparse: no disk used
+    with pytest.raises(hyperfix.InputError, match="larger than 4 GiB"):
+        _check_chunks(big, SimpleNamespace(format="WAV", extra_info=""))
+    _check_chunks(big, SimpleNamespace(format="RF64", extra_info=""))  # RF64 states its length

@@ -7,12 +7,11 @@ from pathlib import Path
 import hyperfix
 import numpy as np
 import pytest
+from conftest import SEED
 from hyperfix.audio import GccSettings, tdoa_pool
 from hyperfix.io import read_estimates, read_sensors, read_truth
 from hyperfix.room import simulate_room, write_room
 from hyperfix.track import track, track_pool, true_tdoa_hit_rates
-
-from conftest import SEED
 
 FS = 48_000.0
 GCC = GccSettings(window=1024, hop=500)  # paper 000's 2048 / 1000 at 96 kHz, in time
@@ -65,8 +64,12 @@ def test_track_pool_statuses_for_frames_without_candidates(room) -> None:  # typ
     d, sc = room
     pool, rep = tdoa_pool(d / "rec.wav", sc.sensors, settings=GCC, warn=False)
     keep = pool.frame % 10 != 3  # frames 3, 13, ... have no candidates at all
-    sub = hyperfix.TdoaTable(pool.frame[keep], pool.i[keep], pool.j[keep], pool.z[keep], pool.score[keep], pool.time[keep])
-    res = track_pool(sc.sensors, sub, frames=np.arange(rep.n_frames), times=rep.frame_times, smooth_path=False)
+    sub = hyperfix.TdoaTable(
+        pool.frame[keep], pool.i[keep], pool.j[keep], pool.z[keep], pool.score[keep], pool.time[keep]
+    )
+    res = track_pool(
+        sc.sensors, sub, frames=np.arange(rep.n_frames), times=rep.frame_times, smooth_path=False
+    )
     gap = np.arange(rep.n_frames) % 10 == 3
     assert (res.status[gap] == "underdetermined").all() and np.isnan(res.position[gap]).all()
     assert res.ok[~gap].mean() > 0.5
@@ -85,7 +88,7 @@ def test_image_sources_are_kept_out_by_the_region(room) -> None:  # type: ignore
     lo, hi = sc.sensors.positions.min(0) - 0.5, sc.sensors.positions.max(0) + 0.5
     ok = boxed.ok
     assert ((boxed.position[ok] >= lo) & (boxed.position[ok] <= hi)).all()
-    good = lambda r: np.mean(np.nan_to_num(r.errors(truth), nan=1.0) < 0.15)  # noqa: E731
+    good = lambda r: np.mean(np.nan_to_num(r.errors(truth), nan=1.0) < 0.15)
     assert good(boxed) >= good(free)
 
 
@@ -143,5 +146,29 @@ def test_audio_demo_runs_and_reports(tmp_path: Path) -> None:
     text = buf.getvalue()
     assert "% of frames within 15 cm, median error" in text and "K=4" in text
     assert demo.within >= 90.0 and demo.median < 0.02
-    for name in ("rec.wav", "S.csv", "T.csv", "path.csv", "track.png", "pool_pair.png", "errors.png", "track.html"):
+    for name in (
+        "rec.wav",
+        "S.csv",
+        "T.csv",
+        "path.csv",
+        "track.png",
+        "pool_pair.png",
+        "errors.png",
+        "track.html",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
+
+
+def test_accuracy_example_runs_quick(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import runpy
+    import sys
+
+    script = Path(__file__).parents[1] / "examples" / "audio_room_accuracy.py"
+    monkeypatch.setattr(sys, "argv", [str(script), "--quick"])
+    runpy.run_path(str(script), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "smoothed % < 15 cm" in out and "paper 000's ±800 samples" in out
+    mean = float(out.split("mean over seeds: ")[1].split(" %")[0])
+    assert mean >= 90.0

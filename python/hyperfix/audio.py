@@ -76,7 +76,7 @@ class AudioWarning(UserWarning):
 
 def _soundfile() -> Any:
     try:
-        import soundfile
+        import soundfile  # type: ignore[import-untyped]
     except ImportError as e:  # pragma: no cover - a declared dependency
         raise InputError(f"reading audio needs the soundfile package ({e})") from None
     return soundfile
@@ -692,14 +692,14 @@ def write_pool_stream(
     box: dict[str, PoolReport] = {}
 
     def write(fh: IO[bytes]) -> None:
-        out: IO[bytes] = (
+        out: Any = (
             gzip.GzipFile(fileobj=fh, mode="wb", compresslevel=3) if os.fspath(path).endswith(".gz") else fh
         )
         out.write(b"frame,i,j,z,score,time\n")
 
         def sink(t: TdoaTable) -> None:
             assert ids is not None
-            import pandas as pd
+            import pandas as pd  # type: ignore[import-untyped]
 
             df = pd.DataFrame(
                 {"frame": t.frame, "i": ids[t.i], "j": ids[t.j], "z": t.z, "score": t.score, "time": t.time}

@@ -268,4 +268,8 @@ def write_track_html(path: PathLike, res: TrackResult, *, truth: TruthTable | No
     }
     title = f"hyperfix track: {len(res)} frames, {int(res.ok.sum())} ok"
     html = _HTML.replace("__DATA__", json.dumps(data)).replace("__TITLE__", title)
-    atomic_write(path, lambda fh: fh.write(html.encode()))
+
+    def write(fh: Any) -> None:
+        fh.write(html.encode())
+
+    atomic_write(path, write)

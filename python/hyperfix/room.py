@@ -63,7 +63,7 @@ def _measure_rt60(pra: Any, h: np.ndarray, fs: float) -> float:
 
 def _pra() -> Any:
     try:
-        import pyroomacoustics
+        import pyroomacoustics  # type: ignore[import-untyped]
     except ImportError as e:  # pragma: no cover - a declared dependency of the demo and tests
         raise InputError(
             f"room simulation needs pyroomacoustics (pip install pyroomacoustics): {e}"
@@ -221,7 +221,7 @@ def simulate_room(
         On bad values, microphones or positions outside the room.
     """
     pra = _pra()
-    from scipy.signal import fftconvolve
+    from scipy.signal import fftconvolve  # type: ignore[import-untyped]
 
     dur = as_float("duration", duration, positive=True)
     rate = as_float("fs", fs, positive=True)
@@ -351,7 +351,7 @@ def write_room(
     OSError
         If the directory cannot be written (what was written by this call is removed).
     """
-    import soundfile as sf
+    import soundfile as sf  # type: ignore[import-untyped]
 
     from hyperfix.io import atomic_write, write_sensors, write_truth
 
