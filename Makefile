@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q "maturin>=1.5,<2" "numpy>=1.26" "pandas>=2.1" "matplotlib>=3.8" \
-		"pytest>=8" "hypothesis>=6.100" "scipy>=1.11"
+		"pytest>=8" "hypothesis>=6.100" "scipy>=1.11" "soundfile>=0.12" "pyroomacoustics>=0.7"
 	touch $(STAMP)
 
 venv: $(STAMP)
