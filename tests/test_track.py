@@ -172,3 +172,32 @@ def test_accuracy_example_runs_quick(
     assert "smoothed % < 15 cm" in out and "paper 000's ±800 samples" in out
     mean = float(out.split("mean over seeds: ")[1].split(" %")[0])
     assert mean >= 90.0
+
+
+def test_a_silent_recording_gives_statuses_not_a_crash(tmp_path: Path, cli) -> None:  # type: ignore[no-untyped-def]
+    import soundfile as sf
+
+    mics = hyperfix.room.default_microphones()
+    hyperfix.io.write_sensors(tmp_path / "S.csv", hyperfix.SensorTable.from_positions(mics))
+    sf.write(str(tmp_path / "quiet.wav"), np.zeros((8000, 12), dtype=np.float32), 48_000, subtype="PCM_16")
+    r = cli(
+        "track", tmp_path / "quiet.wav", "--sensors", tmp_path / "S.csv", "--window", "1024", "--hop", "500",
+        "--out", tmp_path / "path.csv",
+    )  # fmt: skip
+    assert r.code == 0, r.err
+    assert "silent in every frame" in r.err
+    est = read_estimates(tmp_path / "path.csv")
+    assert len(est) == (8000 - 1024) // 500 + 1 and (est.status == "underdetermined").all()
+
+
+def test_cli_simulate_room_static_positions(tmp_path: Path, cli) -> None:  # type: ignore[no-untyped-def]
+    r = cli(
+        "simulate-room", "--out-dir", tmp_path, "--duration", "0.5", "--fs", "16000", "--rt60", "0.3",
+        "--path", "static", "--positions", "1.5,2,1;3,3.5,1.2", "--window", "512", "--hop", "256",
+    )  # fmt: skip
+    assert r.code == 0, r.err
+    t = read_truth(tmp_path / "T.csv")
+    np.testing.assert_allclose(t.position[0], [1.5, 2, 1])
+    np.testing.assert_allclose(t.position[-1], [3, 3.5, 1.2])
+    r = cli("simulate-room", "--out-dir", tmp_path / "x", "--positions", "1,1,1")
+    assert r.code == 2 and "--positions needs --path static" in r.err

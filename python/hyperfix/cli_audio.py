@@ -233,8 +233,15 @@ def _accuracy_line(res: Any, truth: Any) -> str:
 def _cmd_simulate_room(args: argparse.Namespace) -> int:
     from hyperfix.room import simulate_room, write_room
 
+    positions = None
+    if args.positions is not None:
+        if args.path != "static":
+            raise InputError("--positions needs --path static")
+        pts = [_floats(p, "--positions", 3) for p in args.positions.split(";") if p.strip()]
+        positions = np.array(pts)
     t0 = time.perf_counter()
     sc = simulate_room(
+        positions=positions,
         duration=args.duration,
         fs=args.fs,
         rt60=args.rt60,
@@ -376,6 +383,13 @@ def register(sub: Any) -> None:
     p.add_argument("--snr", type=float, default=20.0, metavar="DB", help="sensor SNR (20 dB)")
     p.add_argument("--path", choices=("moving", "static"), default="moving")
     p.add_argument("--speed", type=float, default=0.8, metavar="M/S", help="source speed (0.8 m/s)")
+    p.add_argument(
+        "--positions",
+        default=None,
+        metavar="X,Y,Z;X,Y,Z;...",
+        help="--path static: the source positions (m), an equal share of the time each (default: three "
+        "points inside the microphones)",
+    )
     p.add_argument("--per-microphone", action="store_true", help="one WAV per microphone")
     p.add_argument("--window", type=int, default=2048, metavar="N", help="GCC window of the truth frames")
     p.add_argument("--hop", type=int, default=1000, metavar="N", help="GCC hop of the truth frames")
