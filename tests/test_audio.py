@@ -185,6 +185,11 @@ def test_cli_tdoa_writes_a_pool_that_locate_reads(tmp_path: Path, cli, mics) -> 
     assert pool.score is not None and pool.time is not None and pool.n_frames == 7
     best = pool.z[(pool.i == 0) & (pool.j == 1)][::2]
     np.testing.assert_allclose(best * FS / C, 5.0, atol=0.2)
+    r = cli("tdoa", rec, "--sensors", tmp_path / "S.csv", "--out", tmp_path / "p.npz", "--no-progress")
+    assert (
+        r.code == 0
+        and read_tdoa(tmp_path / "p.npz", hyperfix.io.read_sensors(tmp_path / "S.csv")).n_frames == 7
+    )
     r = cli("tdoa", rec, "--sensors", tmp_path / "S.csv", "--out", tmp_path / "p.csv.gz", "--no-progress")
     assert (
         r.code == 0

@@ -676,8 +676,9 @@ def write_pool_stream(
     """:func:`tdoa_pool` written straight to a CSV file block by block (bounded memory).
 
     The file (``frame,i,j,z,score,time`` with sensor ids) is written to a temporary file and
-    renamed at the end, so a failure leaves nothing behind. ``.gz`` compresses. Other keywords
-    go to :func:`tdoa_pool`.
+    renamed at the end, so a failure leaves nothing behind. ``.gz`` compresses; ``.npz`` is
+    written at the end from the pool in memory (not bounded). Other keywords go to
+    :func:`tdoa_pool`.
 
     Raises
     ------
@@ -686,8 +687,14 @@ def write_pool_stream(
     """
     import gzip
 
-    from hyperfix.io import atomic_write
+    from hyperfix.io import atomic_write, write_tdoa
 
+    if os.fspath(path).lower().endswith(".npz"):
+        # npz cannot be appended to: the pool is kept in memory and written at the end
+        pool, rep = tdoa_pool(paths, sensors, **kwargs)
+        assert pool is not None
+        write_tdoa(path, pool, sensors)
+        return rep
     ids = np.array(sensors.ids, dtype=object) if isinstance(sensors, SensorTable) else None
     box: dict[str, PoolReport] = {}
 
