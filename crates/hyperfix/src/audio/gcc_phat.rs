@@ -545,9 +545,10 @@ impl GccPhat {
             if scratch.silent[i] || scratch.silent[j] {
                 continue;
             }
-            let (si, sj) = (&scratch.spectra[i * nbins..], &scratch.spectra[j * nbins..]);
-            for b in 0..nbins {
-                scratch.cross[b] = si[b] * sj[b].conj();
+            let si = &scratch.spectra[i * nbins..(i + 1) * nbins];
+            let sj = &scratch.spectra[j * nbins..(j + 1) * nbins];
+            for ((c, a), b) in scratch.cross.iter_mut().zip(si).zip(sj) {
+                *c = Complex::new(a.re * b.re + a.im * b.im, a.im * b.re - a.re * b.im);
             }
             scratch.cross[0].im = 0.0;
             if self.nfft % 2 == 0 {
