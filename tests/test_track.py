@@ -201,3 +201,23 @@ def test_cli_simulate_room_static_positions(tmp_path: Path, cli) -> None:  # typ
     np.testing.assert_allclose(t.position[-1], [3, 3.5, 1.2])
     r = cli("simulate-room", "--out-dir", tmp_path / "x", "--positions", "1,1,1")
     assert r.code == 2 and "--positions needs --path static" in r.err
+
+
+def test_two_dimensional_array_tracks_and_plots(tmp_path: Path) -> None:
+    """A planar array (the z coordinates dropped): the pool, the path and the figures work in 2-D."""
+    import soundfile as sf
+
+    from hyperfix.plot_audio import plot_track, write_track_html
+
+    rng = np.random.default_rng(SEED + 9)
+    mics = hyperfix.SensorTable.from_positions([[0, 0], [3, 0], [3, 3], [0, 3], [1.5, -0.5], [-0.5, 1.5]])
+    s = rng.standard_normal(40_000)
+    src = np.array([1.2, 1.9])
+    delay = np.linalg.norm(mics.positions - src, axis=1) / 343.0 * FS  # samples
+    x = np.stack([np.interp(np.arange(30_000) - d + 2000, np.arange(s.size), s) for d in delay], axis=1)
+    sf.write(str(tmp_path / "r.wav"), 0.05 * x, int(FS), subtype="FLOAT")
+    res = track(tmp_path / "r.wav", mics, settings=GCC, progress=False, warn=False)
+    assert res.ok.all() and np.nanmax(np.linalg.norm(res.position - src, axis=1)) < 0.05
+    plot_track(tmp_path / "t.png", res)
+    write_track_html(tmp_path / "t.html", res)
+    assert (tmp_path / "t.png").stat().st_size > 10_000

@@ -73,21 +73,28 @@ def _truth_at(res: TrackResult, truth: TruthTable | None) -> np.ndarray | None:
     return out
 
 
+def _xyz(a: np.ndarray) -> np.ndarray:
+    """2-D points on the z = 0 plane, 3-D ones as they are."""
+    return a if a.shape[1] == 3 else np.column_stack([a, np.zeros(len(a))])
+
+
 def _ax_path_3d(ax: Any, res: TrackResult, truth_pos: np.ndarray | None) -> None:
-    r = res.sensors.positions
-    p = res.position
+    r = _xyz(res.sensors.positions)
+    p = _xyz(res.position)
+    truth_pos = None if truth_pos is None else _xyz(truth_pos)
     ok = np.isfinite(p).all(axis=1)
     ax.scatter(r[:, 0], r[:, 1], r[:, 2], marker="^", s=40, color="black", label="microphones")
     if truth_pos is not None:
         t = truth_pos
         ax.plot(t[:, 0], t[:, 1], t[:, 2], color="0.5", lw=2.5, label="truth")
-    sc = ax.scatter(p[ok, 0], p[ok, 1], p[ok, 2], c=res.time[ok], s=4, cmap="viridis", label="estimate")
+    ax.scatter(
+        p[ok, 0], p[ok, 1], p[ok, 2], c=res.time[ok], s=4, cmap="viridis", label="estimate (colour: time)"
+    )
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     ax.set_title("3D path")
     ax.legend(fontsize=7, loc="upper left")
-    return sc
 
 
 def _ax_pool(ax: Any, res: TrackResult, pair: tuple[int, int], truth_pos: np.ndarray | None) -> None:
