@@ -507,7 +507,8 @@ def _loss(loss: str, loss_scale: float | None) -> tuple[str, float | None]:
     scale = None if loss_scale is None else as_float("loss_scale", loss_scale, positive=True)
     if loss not in ("l2", "l1") and scale is None:
         raise InputError(f"loss {loss!r} needs loss_scale (metres)")
-    return loss, scale
+    # l2 has no scale: the default scale belongs to the robust losses
+    return loss, (None if loss == "l2" else scale)
 
 
 def locate_network(

@@ -58,6 +58,22 @@ SIM_SIGMA_DEFAULT = 0.01
 SIM_FRAME_RATE_DEFAULT = 10.0
 
 
+
+def _strict_json(obj: Any) -> str:
+    """JSON that strict parsers accept: NaN and infinities (no median when every frame failed,
+    an unbounded CRB) become null."""
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+
+    return json.dumps(clean(obj), allow_nan=False)
+
 def _speed_of_sound(args: argparse.Namespace) -> float:
     if getattr(args, "temperature", None) is not None:
         return speed_of_sound(args.temperature)
@@ -204,6 +220,8 @@ def cmd_locate(args: argparse.Namespace) -> int:
     c = _speed_of_sound(args)
     _check_robust_options(args)
     _check_smooth_options(args, "--smooth")
+    if args.method != "ml" and (args.loss is not None or args.loss_scale is not None):
+        raise InputError(f"--loss and --loss-scale apply to --method ml only (got --method {args.method})")
     iterations = _locate_iterations(args)
     sensors = read_sensors(args.sensors)
     tdoa = read_tdoa(args.tdoa, sensors, speed_of_sound=c, sign=args.sign)
@@ -212,7 +230,7 @@ def cmd_locate(args: argparse.Namespace) -> int:
         sensors,
         tdoa,
         method=args.method,
-        loss=args.loss,
+        loss="l2" if args.loss is None else args.loss,
         loss_scale=args.loss_scale,
         reference=args.reference,
         noise=args.noise,
@@ -308,7 +326,7 @@ def cmd_crb(args: argparse.Namespace) -> int:
     b = crb(sensors, source, args.sigma, noise=args.noise)
     if args.json:
         print(
-            json.dumps(
+            _strict_json(
                 {
                     "matrix": b.matrix.tolist(),
                     "rmse": b.rmse,
@@ -348,7 +366,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         est, truth, radius=args.radius, estimates_name=str(args.estimates), truth_name=str(args.truth)
     )
     if args.json:
-        print(json.dumps(ev.as_dict()))
+        print(_strict_json(ev.as_dict()))
         return 0
     pct_failed = 100.0 * ev.n_failed / ev.n_frames if ev.n_frames else float("nan")
     print(f"frames: {ev.n_frames}")
@@ -610,8 +628,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--loss",
         choices=list(LOSSES) + list(LOSS_ALIASES),
-        default="l2",
-        help="loss of the ml method (default l2)",
+        default=None,
+        help="loss of the ml method (default l2; an error with other methods)",
     )
     p.add_argument(
         "--loss-scale",

@@ -171,6 +171,8 @@ def _options(
     scale = None if loss_scale is None else as_float("loss_scale", loss_scale, positive=True)
     if loss in LOSSES_WITH_SCALE and scale is None:
         raise InputError(f"loss {loss!r} needs loss_scale (metres)")
+    if loss == "l2" and scale is not None:
+        raise InputError(f"loss 'l2' takes no loss_scale (got {scale})")
     return {
         "method": method,
         "loss": loss,

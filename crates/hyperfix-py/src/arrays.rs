@@ -171,11 +171,17 @@ pub fn frames(
     Frames::new(off.into_iter().map(|o| o as usize).collect(), tdoas, scores).map_err(to_pyerr)
 }
 
+/// Most worker threads a call may ask for (each costs a stack and start-up time).
+pub const MAX_THREADS: usize = 1024;
+
 /// Runs `f` on a rayon pool of `threads` threads (the global pool when `None`).
 pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> PyResult<R> {
     match threads {
         None => Ok(f()),
         Some(0) => Err(input_error("threads: must be >= 1")),
+        Some(n) if n > MAX_THREADS => {
+            Err(input_error(format!("threads = {n}: at most {MAX_THREADS}")))
+        }
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(n)

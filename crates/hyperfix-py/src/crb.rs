@@ -80,6 +80,9 @@ fn crb_impl<'py, const D: usize>(
                     k % 2
                 )));
             }
+            if let Some(k) = flat.chunks_exact(2).position(|c| c[0] == c[1]) {
+                return Err(input_error(format!("pairs[{k}]: i == j ({})", flat[2 * k])));
+            }
             let mut members: Vec<usize> = flat.iter().map(|&v| v as usize).collect();
             members.sort_unstable();
             members.dedup();

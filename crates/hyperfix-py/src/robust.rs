@@ -126,6 +126,9 @@ pub fn smooth<'py>(
     }
 }
 
+/// Most candidates per pair `simulate_pool` makes.
+const MAX_HYPOTHESES: usize = 1000;
+
 /// Pools of putative TDOAs shaped like paper 000's datasets, for sources `truth` (F, 3) in a
 /// shoebox `room`: returns offsets, i, j, z, score and is_true (per candidate).
 #[pyfunction]
@@ -178,12 +181,35 @@ pub fn simulate_pool<'py>(
             )));
         }
     }
-    if !(fs > 0.0 && c > 0.0 && scene.sigma_samples >= 0.0 && fs.is_finite() && c.is_finite())
-        || scene.hypotheses == 0
+    if !(fs.is_finite()
+        && fs > 0.0
+        && c.is_finite()
+        && c > 0.0
+        && scene.sigma_samples.is_finite()
+        && scene.sigma_samples >= 0.0)
     {
-        return Err(input_error(
-            "fs, c must be > 0, sigma_samples >= 0 and hypotheses >= 1",
-        ));
+        return Err(input_error(format!(
+            "fs = {fs}, c = {c}, sigma_samples = {}: must be finite, fs and c > 0, sigma_samples >= 0",
+            scene.sigma_samples
+        )));
+    }
+    if !(1..=MAX_HYPOTHESES).contains(&scene.hypotheses) {
+        return Err(input_error(format!(
+            "hypotheses = {}: must be in [1, {MAX_HYPOTHESES}]",
+            scene.hypotheses
+        )));
+    }
+    if let Some(v) = scene.room.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        return Err(input_error(format!(
+            "room: every size must be finite and > 0 m (got {v})"
+        )));
+    }
+    if sensors.shape()[1] != 3 || truth.shape()[1] != 3 {
+        return Err(input_error(format!(
+            "simulate_pool is 3-D: sensors must be (N, 3) and truth (F, 3), got {:?} and {:?}",
+            sensors.shape(),
+            truth.shape()
+        )));
     }
     let s = arrays::sensors::<3>(&sensors)?;
     let path = arrays::points::<3>("truth", &truth)?;
@@ -206,6 +232,11 @@ pub fn simulate_pool<'py>(
             tr.push(b);
         }
         off.push(ii.len() as i64);
+    }
+    if let Some(k) = zz.iter().position(|v| !v.is_finite()) {
+        return Err(input_error(format!(
+            "the scene gives a non-finite TDOA at row {k}: coordinates or speeds out of range"
+        )));
     }
     let d = PyDict::new(py);
     d.set_item("offsets", Array1::from_vec(off).into_pyarray(py))?;

@@ -160,6 +160,7 @@ pub(crate) fn average_unchecked(
             });
         }
     }
+    let w_max = weights.map_or(1.0, |w| w.iter().fold(0.0_f64, |m, v| m.max(*v)));
     let mut m = DMatrix::from_element(k, k, 1.0);
     let mut rhs = DVector::zeros(k);
     for (idx, t) in pairs.iter().enumerate() {
@@ -167,7 +168,9 @@ pub(crate) fn average_unchecked(
         if a == usize::MAX {
             continue;
         }
-        let w = weights.map_or(1.0, |w| w[idx]);
+        // weights relative to the largest: the result is invariant to their overall scale, and
+        // the gauge term 11ᵀ stays commensurate with the Laplacian
+        let w = weights.map_or(1.0, |w| w[idx] / w_max);
         m[(a, a)] += w;
         m[(b, b)] += w;
         m[(a, b)] -= w;

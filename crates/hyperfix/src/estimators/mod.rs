@@ -343,6 +343,13 @@ pub fn locate<const D: usize>(
         crate::error::check_finite("scores", s)?;
     }
     if let Some(p) = start {
+        if opts.method != Method::Ml {
+            return Err(Error::invalid(
+                "start",
+                opts.method.name(),
+                "only the ml method uses a start position",
+            ));
+        }
         crate::error::check_finite("start", p.as_slice())?;
     }
     let ctx = Context::new(sensors);
@@ -363,6 +370,13 @@ pub fn locate_batch<const D: usize>(
 ) -> Result<Vec<Estimate<D>>> {
     validate_tdoas_par(sensors.len(), frames.all_tdoas())?;
     opts.validate(sensors.len(), frames.has_scores())?;
+    if starts.is_some() && opts.method != Method::Ml {
+        return Err(Error::invalid(
+            "starts",
+            opts.method.name(),
+            "only the ml method uses start positions",
+        ));
+    }
     if let Some(st) = starts {
         if st.len() != frames.len() {
             return Err(Error::Shape {
@@ -778,5 +792,14 @@ fn covariance<const D: usize>(
     };
     let inv = info.try_inverse()?;
     let cov = inv * var;
-    (cov.iter().all(|v| v.is_finite()) && (0..D).all(|k| cov[(k, k)] >= 0.0)).then_some(cov)
+    // Positive semi-definite or nothing: an information matrix that overflowed or lost rank at
+    // extreme coordinates gives an indefinite "inverse", never reported.
+    let sym = (cov + cov.transpose()) * 0.5;
+    let psd = sym.iter().all(|v| v.is_finite()) && {
+        let ev =
+            nalgebra::SymmetricEigen::new(nalgebra::DMatrix::from_fn(D, D, |r, c| sym[(r, c)]))
+                .eigenvalues;
+        ev.min() >= -1e-12 * ev.amax().max(f64::MIN_POSITIVE)
+    };
+    psd.then_some(sym)
 }

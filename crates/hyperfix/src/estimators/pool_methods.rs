@@ -15,6 +15,29 @@ use crate::robust::problems::tdoa_pool::TdoaPoolProblem;
 use crate::robust::{ransac, RansacOptions, Sampling};
 use crate::synth::{frame_rng, normal, splitmix64};
 
+/// Positions farther than this many array radii from the array count as diverged.
+const MAX_POSITION_RADII: f64 = 1e4;
+/// Information eigenvalues below this, relative to the largest, leave the position unobservable.
+const OBSERVABLE_TOL: f64 = 1e-12;
+
+/// True when the pairs' Fisher information at `s` has full rank (coincident or collinear sensors,
+/// or a source far along an axis of them, make it singular).
+fn observable<const D: usize>(sensors: &[Point<D>], pairs: &[Tdoa], s: &Point<D>) -> bool {
+    let mut info = nalgebra::DMatrix::<f64>::zeros(D, D);
+    for t in pairs {
+        let g = crate::refine::problems::pairs::unit_and_range(s, &sensors[t.i]).0
+            - crate::refine::problems::pairs::unit_and_range(s, &sensors[t.j]).0;
+        for a in 0..D {
+            for b in 0..D {
+                info[(a, b)] += g[a] * g[b];
+            }
+        }
+    }
+    let ev = nalgebra::SymmetricEigen::new(info).eigenvalues;
+    let (lo, hi) = (ev.min(), ev.max());
+    hi > 0.0 && lo > OBSERVABLE_TOL * hi
+}
+
 /// Share of the frame's distinct pairs that must be inliers by default.
 const MIN_INLIER_SHARE: f64 = 0.15;
 
@@ -22,6 +45,25 @@ const MIN_INLIER_SHARE: f64 = 0.15;
 fn central_sensor<const D: usize>(ctx: &Context<D>) -> usize {
     // normalised coordinates are centred on the centroid
     (0..ctx.sensors.len())
+        .min_by(|&a, &b| ctx.sensors[a].norm().total_cmp(&ctx.sensors[b].norm()))
+        .unwrap_or(0)
+}
+
+/// The reference of baseline (i) when none is given: among the sensors in the most pairs, the one
+/// nearest the array centroid (the paper's central microphone 6 when every pair is present; a
+/// star's centre when all pairs share a sensor).
+fn central_connected_sensor<const D: usize>(ctx: &Context<D>, pairs: &[Tdoa]) -> usize {
+    let mut degree = vec![0usize; ctx.sensors.len()];
+    for t in pairs {
+        degree[t.i] += 1;
+        degree[t.j] += 1;
+    }
+    let top = degree.iter().copied().max().unwrap_or(0);
+    if top == 0 {
+        return central_sensor(ctx);
+    }
+    (0..ctx.sensors.len())
+        .filter(|&k| degree[k] == top)
         .min_by(|&a, &b| ctx.sensors[a].norm().total_cmp(&ctx.sensors[b].norm()))
         .unwrap_or(0)
 }
@@ -37,7 +79,9 @@ pub(crate) fn chan_ho_best<const D: usize>(
     sel: &Selected,
     opts: &LocateOptions,
 ) -> Result<Point<D>, Status> {
-    let r = opts.reference.unwrap_or_else(|| central_sensor(ctx));
+    let r = opts
+        .reference
+        .unwrap_or_else(|| central_connected_sensor(ctx, &sel.pairs));
     let column: Vec<Tdoa> = sel
         .pairs
         .iter()
@@ -201,6 +245,7 @@ fn random_start<const D: usize>(
     let mut rng = frame_rng(seed, 1);
     let std = RANDOM_START_STD / ctx.scale;
     let mut best: Option<(Point<D>, f64, usize)> = None;
+    let mut total_iterations = 0;
     for _ in 0..starts {
         let s0 = Point::<D>::from_fn(|_, _| std * normal(&mut rng));
         let (s, rep) = lm(
@@ -212,11 +257,19 @@ fn random_start<const D: usize>(
             loss,
             &opts.lm,
         );
-        if s.iter().all(|v| v.is_finite()) && best.as_ref().is_none_or(|b| rep.cost < b.1) {
+        total_iterations += rep.iterations;
+        // A run that hit its iteration limit or ran off far beyond the array did not find a
+        // position, whatever its cost says.
+        let sane = s.iter().all(|v| v.is_finite()) && s.norm() < MAX_POSITION_RADII;
+        if rep.converged && sane && best.as_ref().is_none_or(|b| rep.cost < b.1) {
             best = Some((s, rep.cost, rep.iterations));
         }
     }
-    let (s, cost, iterations) = best.ok_or(Status::NoConvergence)?;
+    let (s, cost, _) = best.ok_or(Status::NoConvergence)?;
+    let iterations = total_iterations;
+    if !observable(&ctx.sensors, &problem.cand, &s) {
+        return Err(Status::Degenerate);
+    }
     let chosen = best_per_pair(problem, &ctx.sensors, &s, opts.ransac.threshold / ctx.scale);
     let solved = Solved {
         cost: Some(cost * loss.cost_factor(ctx.scale)),

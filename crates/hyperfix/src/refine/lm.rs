@@ -31,7 +31,8 @@ pub trait LeastSquaresProblem {
 /// Options of [`lm`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LmOptions {
-    /// Maximum number of accepted-or-rejected steps.
+    /// Maximum number of accepted-or-rejected steps. For the L1 and truncated-L1 losses, whose
+    /// IRLS converges only linearly, [`L1_ITERATION_FACTOR`] times this.
     pub max_iterations: usize,
     /// Stop when a step is smaller than this, relative to `1 + |p|` (in the problem's units).
     pub step_tolerance: f64,
@@ -146,6 +147,15 @@ impl DenseAccumulator {
     }
 }
 
+/// The L1 losses get this many times `max_iterations` (see [`LmOptions::max_iterations`]).
+pub const L1_ITERATION_FACTOR: usize = 10;
+
+/// Relative cost decrease that counts as converged for the L1 losses.
+const L1_COST_TOLERANCE: f64 = 1e-9;
+/// Step (problem units; 1e-7 of the array size for the normalised localisation problems) that
+/// counts as converged for the L1 losses.
+const L1_STEP_TOLERANCE: f64 = 1e-7;
+
 /// Damping factors beyond which a step is hopeless.
 const DAMPING_MAX: f64 = 1e16;
 const DAMPING_MIN: f64 = 1e-12;
@@ -178,10 +188,25 @@ pub fn lm<P: LeastSquaresProblem>(
         return (x, report);
     }
     let mut damping = opt.initial_damping;
+    // IRLS on the L1 losses converges only linearly (the cost has a kink at the optimum): a
+    // relative decrease of 1e-12 per step is out of reach there, 1e-9 is already at the noise.
+    let max_iterations = match loss {
+        Loss::L1 { .. } | Loss::TruncatedL1(_) => {
+            opt.max_iterations.saturating_mul(L1_ITERATION_FACTOR)
+        }
+        _ => opt.max_iterations,
+    };
+    let (cost_tolerance, step_tolerance) = match loss {
+        Loss::L1 { .. } | Loss::TruncatedL1(_) => (
+            opt.cost_tolerance.max(L1_COST_TOLERANCE),
+            opt.step_tolerance.max(L1_STEP_TOLERANCE),
+        ),
+        _ => (opt.cost_tolerance, opt.step_tolerance),
+    };
     let mut h = acc.h.clone();
     let mut g = acc.g.clone();
     let mut trial_acc = DenseAccumulator::new(n, loss);
-    while report.iterations < opt.max_iterations {
+    while report.iterations < max_iterations {
         if g.amax() < opt.gradient_tolerance {
             report.converged = true;
             break;
@@ -208,7 +233,7 @@ pub fn lm<P: LeastSquaresProblem>(
         let trial_cost = trial_acc.cost;
         if trial_cost.is_finite() && trial_cost <= report.cost {
             let decrease = report.cost - trial_cost;
-            let step_small = delta.amax() < opt.step_tolerance;
+            let step_small = delta.amax() < step_tolerance;
             x = xt;
             let old_cost = report.cost;
             report.cost = trial_cost;
@@ -218,14 +243,15 @@ pub fn lm<P: LeastSquaresProblem>(
             acc.symmetrize();
             h.copy_from(&acc.h);
             g.copy_from(&acc.g);
-            if step_small || decrease <= opt.cost_tolerance * old_cost {
+            if step_small || decrease <= cost_tolerance * old_cost {
                 report.converged = true;
                 break;
             }
         } else {
             damping *= 10.0;
-            if damping > DAMPING_MAX {
-                // No descent direction left at machine precision: a minimum.
+            // No descent direction left at machine precision, or even a step below the step
+            // tolerance fails to lower the cost (the kink of an L1 minimum): a minimum.
+            if damping > DAMPING_MAX || delta.amax() < step_tolerance {
                 report.converged = true;
                 break;
             }

@@ -63,7 +63,14 @@ impl Loss {
             }
         };
         match name.to_ascii_lowercase().as_str() {
-            "l2" => Ok(Loss::L2),
+            "l2" => match scale {
+                None => Ok(Loss::L2),
+                Some(k) => Err(Error::invalid(
+                    "loss_scale",
+                    k,
+                    "the l2 loss takes no scale",
+                )),
+            },
             "l1" => Ok(Loss::L1 {
                 eps: match scale {
                     Some(_) => need(scale)?,

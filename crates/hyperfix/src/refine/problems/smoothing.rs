@@ -766,6 +766,21 @@ pub fn smooth_path<const D: usize>(
         d.sort_by(f64::total_cmp);
         d.get(d.len() / 2).map_or(1.0, |m| m * m)
     });
+    if let Some(t) = times {
+        if !(median_dt2.is_finite() && median_dt2 > 0.0)
+            || (1..n.saturating_sub(1)).any(|k| {
+                second_difference_weights(times, k, median_dt2)
+                    .iter()
+                    .any(|w| !w.is_finite())
+            })
+        {
+            return Err(Error::invalid(
+                "times",
+                format!("{:e} .. {:e}", t[0], t[n - 1]),
+                "frame spacings too small or too uneven for the second differences (use seconds)",
+            ));
+        }
+    }
     let problem = Problem::<D> {
         pool: &pool,
         layout: &layout,
