@@ -233,8 +233,7 @@ def run_audio_demo(
     write_estimates(d / "path.csv", res.to_estimates())
     err = res.errors(truth)
     fin = np.nan_to_num(err, nan=np.inf)
-    assert res.per_frame is not None
-    ep = np.linalg.norm(res.per_frame.position - truth.position, axis=1)
+    ep = np.linalg.norm(res.ransac_position - truth.position, axis=1)
     within_r = 100.0 * float(np.mean(np.nan_to_num(ep, nan=np.inf) < DEMO_RADIUS))
     hits = true_tdoa_hit_rates(res.pool, sc.sensors, truth, tolerance=THRESHOLD_DEFAULT / 4)
     gcc_rt = sc.duration / res.seconds["gcc"]
@@ -253,7 +252,11 @@ def run_audio_demo(
     med = float(np.nanmedian(err))
     p95 = float(np.percentile(fin, 95))
     within = 100.0 * float(np.mean(fin < DEMO_RADIUS))
-    print(f"per frame (RANSAC, before smoothing): {within_r:.1f} % of frames within 15 cm", file=out)
+    print(
+        f"per frame (RANSAC with the image-source retries, before smoothing): {within_r:.1f} % of frames "
+        "within 15 cm",
+        file=out,
+    )
     print(
         f"after smoothing: {within:.1f} % of frames within 15 cm, median error {100 * med:.2f} cm, "
         f"95th percentile {100 * p95:.2f} cm",

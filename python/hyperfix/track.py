@@ -67,6 +67,9 @@ class TrackResult:
     status : ndarray of str, shape (F,)
     n_inliers : ndarray of int64, shape (F,)
         Inlier pairs of the final position (of the smoother, else of RANSAC).
+    ransac_position : ndarray, shape (F, D)
+        The per-frame RANSAC positions after the region retries, before smoothing (NaN where
+        RANSAC failed or stayed outside the region).
     per_frame : LocateResult or None
         The RANSAC result of the frames that have candidates (None when no frame has any, e.g.
         a silent recording: every frame is then ``underdetermined``).
@@ -86,6 +89,7 @@ class TrackResult:
     position: np.ndarray
     status: np.ndarray
     n_inliers: np.ndarray
+    ransac_position: np.ndarray
     per_frame: LocateResult | None
     smoothed: SmoothResult | None
     pool: TdoaTable
@@ -277,6 +281,7 @@ def track_pool(
     position = np.full((all_frames.size, d), np.nan)
     status = np.full(all_frames.size, "underdetermined", dtype=object)
     n_inliers = np.zeros(all_frames.size, dtype=np.int64)
+    ransac_position = np.full((all_frames.size, d), np.nan)
     per_frame: LocateResult | None = None
     sm: SmoothResult | None = None
     if pool.n_frames:
@@ -305,6 +310,7 @@ def track_pool(
         where = np.searchsorted(all_frames, pool.labels)
         good = ok & _inside(pos, box)
         position[where] = pos
+        ransac_position[where] = np.where(good[:, None], pos, np.nan)
         status[where] = np.where(good, STATUS_OK, np.where(ok, "no_consensus", per_frame.status))
         n_inliers[where] = per_frame.n_inliers
         if smooth_path and good.any():
@@ -333,6 +339,7 @@ def track_pool(
         position=position,
         status=np.asarray(status, dtype=str),
         n_inliers=n_inliers,
+        ransac_position=ransac_position,
         per_frame=per_frame,
         smoothed=sm,
         pool=pool,
