@@ -12,6 +12,8 @@ import soundfile as sf
 from conftest import SEED
 from hyperfix.audio import AudioWarning, GccSettings, open_recording, tdoa_pool
 from hyperfix.io import read_tdoa
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 FS = 96_000
 C = 343.0
@@ -240,3 +242,40 @@ def test_a_plain_wav_over_4_gib_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(hyperfix.InputError, match="larger than 4 GiB"):
         _check_chunks(big, SimpleNamespace(format="WAV", extra_info=""))
     _check_chunks(big, SimpleNamespace(format="RF64", extra_info=""))  # RF64 states its length
+
+
+@given(
+    n_channels=st.integers(0, 5),
+    fs=st.one_of(st.floats(-1e3, 2e5), st.just(float("nan"))),
+    window=st.integers(0, 600),
+    hop=st.integers(0, 300),
+    lag=st.integers(-5, 700),
+    peaks=st.integers(0, 6),
+    sep=st.integers(0, 5),
+    samples=st.integers(0, 1500),
+    bad=st.sampled_from([None, np.nan, np.inf, 2.0]),
+)
+@settings(max_examples=60, deadline=None)
+def test_core_stream_never_crashes_on_random_arguments(
+    n_channels, fs, window, hop, lag, peaks, sep, samples, bad
+) -> None:  # type: ignore[no-untyped-def]
+    """Random arguments give a pool or an InputError, never anything else."""
+    from hyperfix import _core
+
+    i, j = np.triu_indices(max(n_channels, 2), 1)
+    try:
+        s = _core.GccStream(
+            n_channels, fs, i.astype(np.int64), j.astype(np.int64), np.array([lag]),
+            window_len=window, hop=hop, peaks=peaks, min_separation=sep,
+        )  # fmt: skip
+    except hyperfix.InputError:
+        return
+    x = np.random.default_rng(0).standard_normal((samples, n_channels)).astype(np.float32)
+    if bad is not None and x.size:
+        x.flat[x.size // 2] = bad
+    try:
+        out = s.push(x)
+    except hyperfix.InputError:
+        return
+    assert out["silent"].shape == (out["frames"].size, n_channels)
+    assert (np.abs(out["lag"]) <= lag + 0.5 + 1e-9).all()
