@@ -107,7 +107,11 @@ def test_underdetermined_frame_is_a_status_not_an_error() -> None:
     )
     for method in hyperfix.METHODS:
         res = hyperfix.locate(r, t, method=method)
-        assert res.status.tolist() == ["ok", "underdetermined"], method
+        # A random start may honestly fail on frame 0 (the truncated costs are flat far from the
+        # source); the one-pair frame is underdetermined whatever the method.
+        random_start = method in ("l2-random", "l1-random", "tl1-random", "tl1-multistart")
+        first = ("ok", "no_consensus", "no_convergence") if random_start else ("ok",)
+        assert res.status[0] in first and res.status[1] == "underdetermined", method
         assert np.isnan(res.position[1]).all() and np.isnan(res.cost[1])
         assert np.isnan(res.residuals[-1])
         assert "underdetermined 1" in repr(res)

@@ -165,6 +165,13 @@ pub(crate) fn locate_pool<const D: usize>(
     }
 }
 
+/// Fewest inlier pairs of an accepted pool estimate: the option, or `max(D + 2, 15 %` of the pairs`)`.
+fn min_inliers<const D: usize>(opts: &LocateOptions, n_groups: usize) -> usize {
+    opts.min_inliers
+        .unwrap_or_else(|| (D + 2).max((MIN_INLIER_SHARE * n_groups as f64).round() as usize))
+        .max(D)
+}
+
 type PoolOutcome<const D: usize> = Result<(Solved<D>, Vec<usize>, usize), Status>;
 
 fn run_ransac<const D: usize>(
@@ -184,10 +191,7 @@ fn run_ransac<const D: usize>(
     };
     let rep = ransac(problem, &ropt, order);
     let model = rep.model.ok_or(Status::NoConsensus)?;
-    let min_inliers = opts.min_inliers.unwrap_or_else(|| {
-        (D + 2).max((MIN_INLIER_SHARE * problem.n_groups as f64).round() as usize)
-    });
-    if rep.inliers.len() < min_inliers.max(D) {
+    if rep.inliers.len() < min_inliers::<D>(opts, problem.n_groups) {
         return Err(Status::NoConsensus);
     }
     let solved = Solved {
@@ -271,6 +275,11 @@ fn random_start<const D: usize>(
         return Err(Status::Degenerate);
     }
     let chosen = best_per_pair(problem, &ctx.sensors, &s, opts.ransac.threshold / ctx.scale);
+    // A flat truncated cost also "converges": a position that explains too few pairs within the
+    // threshold is no consensus (the same acceptance rule as RANSAC's).
+    if chosen.len() < min_inliers::<D>(opts, problem.n_groups) {
+        return Err(Status::NoConsensus);
+    }
     let solved = Solved {
         cost: Some(cost * loss.cost_factor(ctx.scale)),
         ..Solved::plain(s)
