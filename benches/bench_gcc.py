@@ -101,25 +101,33 @@ def baseline(x: np.ndarray, workers: int) -> tuple[float, int]:
     return time.perf_counter() - t0, count
 
 
-def run_file(x: np.ndarray, d: Path, threads: int | None) -> float:
+def run_file(x: np.ndarray, d: Path, threads: int | None, csv: bool = False) -> float:
+    """From a WAV file: the pool to a counting sink, or (``csv``) to a CSV file as `hyperfix tdoa`."""
     import hyperfix
     import soundfile as sf
-    from hyperfix.audio import GccSettings, tdoa_pool
+    from hyperfix.audio import GccSettings, tdoa_pool, write_pool_stream
 
     path = d / "bench.wav"
     sf.write(str(path), x, FS, subtype="FLOAT")
     mics = hyperfix.SensorTable.from_positions(np.random.default_rng(1).uniform(0, 4, (CHANNELS, 3)))
     n = [0]
     t0 = time.perf_counter()
-    tdoa_pool(
-        path,
-        mics,
-        settings=GccSettings(max_lag=LAG),
-        threads=threads,
-        sink=lambda t: n.__setitem__(0, n[0] + len(t)),
-        progress=False,
-        warn=False,
-    )
+    if csv:
+        out = d / "pool.csv"
+        write_pool_stream(
+            out, path, mics, settings=GccSettings(max_lag=LAG), threads=threads, progress=False, warn=False
+        )
+        out.unlink()
+    else:
+        tdoa_pool(
+            path,
+            mics,
+            settings=GccSettings(max_lag=LAG),
+            threads=threads,
+            sink=lambda t: n.__setitem__(0, n[0] + len(t)),
+            progress=False,
+            warn=False,
+        )
     dt = time.perf_counter() - t0
     path.unlink()
     return dt
@@ -184,6 +192,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         dt = run_file(x, Path(tmp), 2)
         rows.append(("hyperfix tdoa_pool from a WAV file, 2 threads", args.seconds / dt, dt, args.seconds))
+        dt = run_file(x, Path(tmp), 2, csv=True)
+        rows.append(("WAV file to a pool CSV file (`hyperfix tdoa`), 2 threads", args.seconds / dt, dt, args.seconds))
         xb = x[: int(args.baseline_seconds * FS)]
         for w in (1, 2):
             dt, _ = baseline(xb, w)

@@ -168,6 +168,16 @@ def crb(
     pairs: npt.NDArray[np.int64] | None = None,
 ) -> _Crb: ...
 def speed_of_sound(celsius: float) -> float: ...
+def pool_csv(
+    frame: npt.NDArray[np.int64],
+    i: npt.NDArray[np.int64],
+    j: npt.NDArray[np.int64],
+    z: npt.NDArray[np.float64],
+    ids: list[str],
+    *,
+    score: npt.NDArray[np.float64] | None = None,
+    time: npt.NDArray[np.float64] | None = None,
+) -> bytes: ...
 
 # Self-calibration (python/hyperfix/calibrate.py wraps these; each returns a dict of arrays and
 # scalars documented there).

@@ -695,7 +695,7 @@ def write_pool_stream(
         assert pool is not None
         write_tdoa(path, pool, sensors)
         return rep
-    ids = np.array(sensors.ids, dtype=object) if isinstance(sensors, SensorTable) else None
+    id_list = list(sensors.ids) if isinstance(sensors, SensorTable) else [str(k) for k in range(len(sensors))]
     box: dict[str, PoolReport] = {}
 
     def write(fh: IO[bytes]) -> None:
@@ -705,15 +705,8 @@ def write_pool_stream(
         out.write(b"frame,i,j,z,score,time\n")
 
         def sink(t: TdoaTable) -> None:
-            assert ids is not None
-            import pandas as pd  # type: ignore[import-untyped]
-
-            df = pd.DataFrame(
-                {"frame": t.frame, "i": ids[t.i], "j": ids[t.j], "z": t.z, "score": t.score, "time": t.time}
-            )
-            out.write(
-                df.to_csv(index=False, header=False, lineterminator="\n", float_format="%.10g").encode()
-            )
+            # formatted in Rust, in parallel: pandas' to_csv was slower than the GCC itself
+            out.write(_core.pool_csv(t.frame, t.i, t.j, t.z, id_list, score=t.score, time=t.time))
 
         _, rep = tdoa_pool(paths, sensors, sink=sink, **kwargs)
         if out is not fh:

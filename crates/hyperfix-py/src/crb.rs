@@ -27,6 +27,28 @@ fn to_dict<'py, const D: usize>(py: Python<'py>, c: &Crb<D>) -> PyResult<Bound<'
     Ok(d)
 }
 
+/// The `(P, 2)` sensor-index pairs, non-negative (the core checks the upper bound).
+fn pair_list(p: &PyReadonlyArray2<'_, i64>) -> PyResult<Vec<(usize, usize)>> {
+    if p.shape()[1] != 2 {
+        return Err(input_error(format!(
+            "pairs: expected shape (P, 2), got {:?}",
+            p.shape()
+        )));
+    }
+    let flat: Vec<i64> = p.as_array().iter().copied().collect();
+    if let Some(k) = flat.iter().position(|&v| v < 0) {
+        return Err(input_error(format!(
+            "pairs[{}, {}] is negative",
+            k / 2,
+            k % 2
+        )));
+    }
+    Ok(flat
+        .chunks_exact(2)
+        .map(|c| (c[0] as usize, c[1] as usize))
+        .collect())
+}
+
 fn crb_impl<'py, const D: usize>(
     py: Python<'py>,
     sensors: &PyReadonlyArray2<'py, f64>,
@@ -43,47 +65,13 @@ fn crb_impl<'py, const D: usize>(
         )));
     }
     let src = Point::<D>::from_column_slice(source);
-    let c = match (pairs, noise) {
-        (Some(p), NoiseModel::Pairs) => {
-            if p.shape()[1] != 2 {
-                return Err(input_error(format!(
-                    "pairs: expected shape (P, 2), got {:?}",
-                    p.shape()
-                )));
+    let c = match (pairs.map(pair_list).transpose()?, noise) {
+        (Some(pr), NoiseModel::Pairs) => hyperfix::crb_pairs(&s, &src, &pr, sigma),
+        (Some(pr), NoiseModel::Arrivals) => {
+            if let Some(k) = pr.iter().position(|(a, b)| a == b) {
+                return Err(input_error(format!("pairs[{k}]: i == j ({})", pr[k].0)));
             }
-            let flat: Vec<i64> = p.as_array().iter().copied().collect();
-            if let Some(k) = flat.iter().position(|&v| v < 0) {
-                return Err(input_error(format!(
-                    "pairs[{}, {}] is negative",
-                    k / 2,
-                    k % 2
-                )));
-            }
-            let pr: Vec<(usize, usize)> = flat
-                .chunks_exact(2)
-                .map(|c| (c[0] as usize, c[1] as usize))
-                .collect();
-            hyperfix::crb_pairs(&s, &src, &pr, sigma)
-        }
-        (Some(p), NoiseModel::Arrivals) => {
-            if p.shape()[1] != 2 {
-                return Err(input_error(format!(
-                    "pairs: expected shape (P, 2), got {:?}",
-                    p.shape()
-                )));
-            }
-            let flat: Vec<i64> = p.as_array().iter().copied().collect();
-            if let Some(k) = flat.iter().position(|&v| v < 0) {
-                return Err(input_error(format!(
-                    "pairs[{}, {}] is negative",
-                    k / 2,
-                    k % 2
-                )));
-            }
-            if let Some(k) = flat.chunks_exact(2).position(|c| c[0] == c[1]) {
-                return Err(input_error(format!("pairs[{k}]: i == j ({})", flat[2 * k])));
-            }
-            let mut members: Vec<usize> = flat.iter().map(|&v| v as usize).collect();
+            let mut members: Vec<usize> = pr.iter().flat_map(|&(a, b)| [a, b]).collect();
             members.sort_unstable();
             members.dedup();
             hyperfix::crb_arrivals(&s, &src, &members, sigma)

@@ -8,6 +8,7 @@ mod arrays;
 mod audio;
 mod calibrate;
 mod crb;
+mod csv;
 mod errors;
 mod locate;
 mod robust;
@@ -52,6 +53,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(robust::smooth, m)?)?;
     m.add_function(wrap_pyfunction!(robust::simulate_pool, m)?)?;
     m.add_function(wrap_pyfunction!(speed_of_sound, m)?)?;
+    m.add_function(wrap_pyfunction!(csv::pool_csv, m)?)?;
     m.add_class::<audio::GccStream>()?;
     m.add_function(wrap_pyfunction!(audio::geometric_lag_bounds_py, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::fit_ellipse_batch, m)?)?;
