@@ -40,7 +40,8 @@ bench: build
 
 lint: build
 	cargo fmt --check
-	cargo clippy -p hyperfix --release -- -D warnings
+	cargo clippy -p hyperfix --release --all-targets -- -D warnings
+	cargo clippy -p hyperfix-py --release -- -D warnings
 
 clean:
 	rm -rf $(VENV) target

@@ -101,7 +101,7 @@ struct BatchArrays {
 }
 
 /// Splits `buf` into consecutive chunks of the given lengths.
-fn split_by<'a, T>(mut buf: &'a mut [T], lens: impl Iterator<Item = usize>) -> Vec<&'a mut [T]> {
+fn split_by<T>(mut buf: &mut [T], lens: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
     let mut out = Vec::new();
     for n in lens {
         let (a, b) = buf.split_at_mut(n.min(buf.len()));

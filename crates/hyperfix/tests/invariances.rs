@@ -53,7 +53,7 @@ proptest! {
 
     #[test]
     fn translation_and_rotation(seed in 0u64..1_000_000, ax in -1.0f64..1.0, ay in -1.0f64..1.0, az in -1.0f64..1.0,
-                                angle in 0.0f64..6.28, tx in -100.0f64..100.0, ty in -100.0f64..100.0, tz in -100.0f64..100.0) {
+                                angle in 0.0f64..std::f64::consts::TAU, tx in -100.0f64..100.0, ty in -100.0f64..100.0, tz in -100.0f64..100.0) {
         let (r, pairs) = noisy_scene(seed);
         let axis = Vector3::new(ax, ay, az);
         prop_assume!(axis.norm() > 0.1);

@@ -135,7 +135,7 @@ pub(crate) fn average_unchecked(
         local[s] = a;
     }
     // Complete graph, unit weights, one measurement per pair: v is the row mean (no solve).
-    if weights.is_none() && pairs.len() == k * (k - 1) / 2 && pairs.len() >= 1 {
+    if weights.is_none() && pairs.len() == k * (k - 1) / 2 && !pairs.is_empty() {
         let mut seen = vec![false; k * k];
         let mut distinct = true;
         let mut v = vec![0.0; k];

@@ -119,7 +119,7 @@ pub(crate) fn solve<const D: usize>(rv: &RefVector<D>) -> Result<SrlsSolution<D>
             }
             // Newton step, bisection when it leaves the bracket.
             let mut next = lambda - f / df;
-            if !(next > lo && next < hi) || !next.is_finite() {
+            if !(next > lo && next < hi && next.is_finite()) {
                 next = 0.5 * (lo + hi);
             }
             if (next - lambda).abs() <= 1e-15 * (1.0 + lambda.abs())

@@ -334,7 +334,9 @@ fn polish<const D: usize>(
 pub fn three_quadrics(qs: &[Quadric<3>; 3], out: &mut [Vector3<f64>; 8]) -> usize {
     let qn = [qs[0].normalized(), qs[1].normalized(), qs[2].normalized()];
     let mut frame = Matrix3::identity();
-    let mut best: Option<(f64, Matrix3<f64>, [Quadric<3>; 3], Matrix3<f64>)> = None;
+    // (conditioning score, frame, quadrics in that frame, permutation)
+    type Candidate = (f64, Matrix3<f64>, [Quadric<3>; 3], Matrix3<f64>);
+    let mut best: Option<Candidate> = None;
     let rotations = fallback_rotations();
     for attempt in 0..=rotations.len() {
         if attempt > 0 {

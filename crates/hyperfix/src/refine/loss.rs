@@ -11,9 +11,10 @@ use std::str::FromStr;
 const L1_EPS_DEFAULT: f64 = 1e-9;
 
 /// A robust loss. Scales are in metres (the residual's unit).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Loss {
     /// `rho = e²`.
+    #[default]
     L2,
     /// `rho = |e|`, IRLS weight `1 / (2 max(|e|, eps))`.
     L1 {
@@ -28,12 +29,6 @@ pub enum Loss {
     TruncatedL2(f64),
     /// `rho = min(|e|, k)`.
     TruncatedL1(f64),
-}
-
-impl Default for Loss {
-    fn default() -> Self {
-        Loss::L2
-    }
 }
 
 impl Loss {

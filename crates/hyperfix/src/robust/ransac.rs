@@ -159,8 +159,8 @@ fn prosac_needed(rank: &[usize], inl: &[usize], n: usize, s: usize, confidence: 
     let mut best = usize::MAX;
     let mut count = 0;
     let k0 = ((PROSAC_MIN_PREFIX_SHARE * n as f64).ceil() as usize).max(s);
-    for k in 1..=n {
-        count += in_prefix[k];
+    for (k, &c) in in_prefix.iter().enumerate().skip(1) {
+        count += c;
         if k >= k0 {
             best = best.min(needed_iterations(confidence, count as f64 / k as f64, s));
         }
