@@ -97,3 +97,31 @@ def test_smoothing_rejects_frame_times_too_close_for_second_differences() -> Non
     init = np.tile(src, (5, 1))
     with pytest.raises(InputError):
         _core.smooth(s, offs, ii, jj, zz, init, times=np.arange(5) * 1e-300)
+
+
+def test_ransac_reports_both_solutions_of_the_exactly_determined_case() -> None:
+    # 4 sensors in 3D: the 6 pairs carry 3 independent TDOAs and often two sources fit them all.
+    rng = np.random.default_rng(3)
+    p = np.array(list(itertools.combinations(range(4), 2)), dtype=np.int64)
+    ambiguous = 0
+    for _ in range(60):
+        r, s = rng.uniform(-2, 2, (4, 3)), rng.uniform(-4, 4, 3)
+        z = np.linalg.norm(r[p[:, 0]] - s, axis=1) - np.linalg.norm(r[p[:, 1]] - s, axis=1)
+        args = (r, np.array([0, 6]), p[:, 0].copy(), p[:, 1].copy(), z)
+        n_minimal = int(np.diff(_core.locate_batch(*args, method="minimal")["candidate_offsets"])[0])
+        out = _core.locate_batch(*args, method="ransac", threshold=0.01, min_inliers=5)
+        cands = out["candidates"][out["candidate_offsets"][0] : out["candidate_offsets"][1]]
+        assert _core.STATUS_NAMES[out["status"][0]] == "ok"
+        if n_minimal == 2:
+            ambiguous += 1
+            assert len(cands) == 2 and np.linalg.norm(cands - s, axis=1).min() < 1e-9
+            assert np.linalg.norm(cands - out["position"][0], axis=1).min() < 1e-6
+        else:
+            assert len(cands) == 0
+    assert ambiguous >= 10
+
+
+def test_ransac_with_redundant_sensors_reports_no_candidates() -> None:
+    s, off, i, j, z, src = _frame(n=6)
+    out = _core.locate_batch(s, off, i, j, z, method="ransac", threshold=0.01)
+    assert len(out["candidates"]) == 0 and np.linalg.norm(out["position"][0] - src) < 1e-8

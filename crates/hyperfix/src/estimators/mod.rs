@@ -551,7 +551,7 @@ fn pair_cost<const D: usize>(ctx: &Context<D>, pairs: &[Tdoa], s: &Point<D>) -> 
 
 /// Candidates of the minimal solver on the first `D` entries of the reference vector; the
 /// position is the candidate with the lowest pair cost over all the frame's pairs.
-fn minimal_candidates<const D: usize>(rv: &RefVector<D>) -> Vec<Point<D>> {
+pub(crate) fn minimal_candidates<const D: usize>(rv: &RefVector<D>) -> Vec<Point<D>> {
     let mut out = Vec::with_capacity(2);
     if rv.d.len() >= D {
         solve_reference_into(&rv.r0, &rv.pos[..D], &rv.d[..D], &mut out);

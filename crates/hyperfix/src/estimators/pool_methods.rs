@@ -6,7 +6,10 @@
 
 use super::averaging::velasco;
 use super::frame::{reference_vector, Context, RefVector, Selected};
-use super::{chan_ho, finish, LocateOptions, Method, Solved, MULTISTART_STARTS, RANDOM_START_STD};
+use super::{
+    chan_ho, finish, minimal_candidates, LocateOptions, Method, Solved, MULTISTART_STARTS,
+    RANDOM_START_STD,
+};
 use crate::estimate::{Estimate, Status};
 use crate::model::{Point, Tdoa};
 use crate::refine::problems::pairs::PairProblem;
@@ -194,11 +197,49 @@ fn run_ransac<const D: usize>(
     if rep.inliers.len() < min_inliers::<D>(opts, problem.n_groups) {
         return Err(Status::NoConsensus);
     }
+    let candidates = exact_case_candidates(ctx, problem, &rep.inliers, opts);
     let solved = Solved {
         cost: Some(rep.score * ctx.scale * ctx.scale),
+        candidates: candidates.iter().map(|c| ctx.to_metres(c)).collect(),
         ..Solved::plain(model)
     };
     Ok((solved, rep.inliers, rep.iterations))
+}
+
+/// When the inliers span only `D + 1` sensors, the TDOAs are exactly determined and two sources
+/// can explain them equally well (the reference minimal case): RANSAC keeps whichever it met
+/// first, so every solution that explains all the inliers within the threshold is reported as a
+/// candidate (none when it is unique).
+fn exact_case_candidates<const D: usize>(
+    ctx: &Context<D>,
+    problem: &TdoaPoolProblem<'_, D>,
+    inliers: &[usize],
+    opts: &LocateOptions,
+) -> Vec<Point<D>> {
+    let pairs: Vec<Tdoa> = inliers.iter().map(|&k| problem.cand[k]).collect();
+    let mut sensors: Vec<usize> = pairs.iter().flat_map(|t| [t.i, t.j]).collect();
+    sensors.sort_unstable();
+    sensors.dedup();
+    if sensors.len() != D + 1 {
+        return Vec::new();
+    }
+    let Some(rv) = reference_vector(ctx, &pairs, None, opts.noise) else {
+        return Vec::new();
+    };
+    let threshold = opts.ransac.threshold / ctx.scale;
+    let mut out: Vec<Point<D>> = Vec::with_capacity(2);
+    for c in minimal_candidates(&rv) {
+        let explains = pairs
+            .iter()
+            .all(|t| t.residual(&ctx.sensors, &c).abs() < threshold);
+        if explains && !out.iter().any(|o| (o - c).norm() < 1e-6) {
+            out.push(c);
+        }
+    }
+    if out.len() < 2 {
+        out.clear();
+    }
+    out
 }
 
 /// One candidate per pair for a position: the best-fitting one (used to report the set a
