@@ -125,3 +125,20 @@ def test_ransac_with_redundant_sensors_reports_no_candidates() -> None:
     s, off, i, j, z, src = _frame(n=6)
     out = _core.locate_batch(s, off, i, j, z, method="ransac", threshold=0.01)
     assert len(out["candidates"]) == 0 and np.linalg.norm(out["position"][0] - src) < 1e-8
+
+
+def test_ml_on_collinear_sensors_is_degenerate_like_the_closed_forms() -> None:
+    r = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0], [4, 0, 0]])
+    src = np.array([1.5, 2.0, 1.0])
+    p = np.array(list(itertools.combinations(range(5), 2)), dtype=np.int64)
+    z = np.linalg.norm(r[p[:, 0]] - src, axis=1) - np.linalg.norm(r[p[:, 1]] - src, axis=1)
+    for method in ("ml", "srls", "plane"):
+        out = _core.locate_batch(r, np.array([0, len(p)]), p[:, 0].copy(), p[:, 1].copy(), z, method=method)
+        assert _core.STATUS_NAMES[out["status"][0]] == "degenerate", method
+
+
+def test_a_directory_given_as_audio_is_named_as_such(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from hyperfix.audio import open_recording
+
+    with pytest.raises(InputError, match="is a directory"):
+        open_recording(tmp_path)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import hyperfix
@@ -231,3 +232,51 @@ def test_init_of_the_wrong_dimension() -> None:
     flat = EstimateTable(sc.truth.frame, sc.truth.position[:, :2], ["ok"] * 4, np.zeros(4))
     with pytest.raises(InputError, match="2-D and 3-D mixed"):
         hyperfix.smooth(sc.sensors, sc.tdoa, flat)
+
+
+def _image_source_pool(frames: int = 120) -> tuple[np.ndarray, hyperfix.TdoaTable, np.ndarray, np.ndarray]:
+    """A reverberant GCC-like pool: a pair has the direct TDOA with probability 0.35, the floor
+    echo's (the source mirrored at z = 0) with probability 0.35, and two clutter peaks. The image
+    position explains a third of the pairs, as consistently as the true one."""
+    rng = np.random.default_rng(5)
+    sensors = hyperfix.simulate(frames=2, seed=0).sensors.positions
+    t = np.arange(frames) * 0.0104
+    truth = np.stack([1.0 + 0.8 * t, 2.0 + 0.3 * np.sin(t), 0.9 + 0.1 * t], axis=1)
+    image = truth * np.array([1.0, 1.0, -1.0])
+    p = np.array([(a, b) for a in range(len(sensors)) for b in range(a + 1, len(sensors))])
+    base = np.linalg.norm(sensors[p[:, 0]] - sensors[p[:, 1]], axis=1)
+
+    def tdoa(s: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(sensors[p[:, 0]] - s, axis=1) - np.linalg.norm(sensors[p[:, 1]] - s, axis=1)
+
+    rows = []
+    for k in range(frames):
+        direct, echo = tdoa(truth[k]), tdoa(image[k])
+        for q, (a, b) in enumerate(p):
+            cands = list(rng.uniform(-base[q], base[q], 2))
+            cands += [direct[q]] if rng.random() < 0.35 else []
+            cands += [echo[q]] if rng.random() < 0.35 else []
+            rows += [(k, a, b, z) for z in cands]
+    f, i, j, z = (np.array(c) for c in zip(*rows))
+    table = hyperfix.TdoaTable(f.astype(np.int64), i.astype(np.int64), j.astype(np.int64), z, time=t[f])
+    return sensors, table, truth, image
+
+
+def test_consistent_echo_starts_are_not_trusted_by_the_jump_test() -> None:
+    sensors, pool, truth, image = _image_source_pool()
+    start = truth.copy()
+    wrong = np.arange(len(truth)) % 12 < 4  # RANSAC picked the floor's image source, 4 frames in 12
+    start[wrong] = image[wrong]
+    sm = hyperfix.smooth(sensors, pool, start, threshold=0.02)
+    err = np.linalg.norm(sm.position - truth, axis=1)
+    assert (err < 0.15).all(), err.max()
+    # Without the test those starts explain every pair, are trusted, and pull the path off.
+    off = hyperfix.smooth(sensors, pool, start, threshold=0.02, max_jump=math.inf)
+    assert (np.linalg.norm(off.position - truth, axis=1) > 0.15).sum() >= 10
+
+
+def test_max_jump_must_be_positive() -> None:
+    sensors, pool, truth, _ = _image_source_pool(10)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(InputError, match="max_jump"):
+            hyperfix.smooth(sensors, pool, truth, max_jump=bad)

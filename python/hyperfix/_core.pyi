@@ -131,6 +131,7 @@ def smooth(
     refine_sensors: bool = False,
     max_iterations: int = 50,
     min_start_inliers: int | None = None,
+    max_jump: float | None = None,
     threads: int | None = None,
 ) -> _Smoothed: ...
 def simulate_pool(

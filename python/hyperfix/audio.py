@@ -146,6 +146,8 @@ def open_recording(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     infos = []
     for p in items:
         path = Path(p)
+        if path.is_dir():
+            raise InputError(f"{path}: is a directory, not an audio file")
         if not path.is_file():
             raise InputError(f"{path}: no such audio file")
         try:

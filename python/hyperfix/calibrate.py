@@ -17,7 +17,7 @@ positions and emission times nobody knows:
 * :func:`fit_clock`, :func:`fit_clocks`, :func:`apply_clocks` -- clock offset and drift from pings
   (paper §3.1).
 * :func:`detect_onsets`, :func:`match_onsets`, :func:`read_wav` -- arrival times from recordings
-  (paper §3).
+  (paper §3; WAV, FLAC or anything else libsndfile reads, through :mod:`soundfile`).
 
 Units: seconds for times, metres for positions, radians for angles. An arrival table is
 ``(n_events, n_receivers)``, ``NaN`` where a receiver did not hear an event. Malformed input raises
@@ -27,8 +27,8 @@ ellipse) is a ``status`` in the result.
 
 from __future__ import annotations
 
+import csv
 import math
-import wave
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -81,6 +81,8 @@ ELLIPSE_METHODS: tuple[str, ...] = ("algebraic", "direct", "geometric")
 AVERAGING: tuple[str, ...] = ("mean", "median", "trimmed")
 #: Losses of the near-field refinement.
 LOSSES: tuple[str, ...] = tuple(_core.LOSSES)
+#: Fewest pings per node that :func:`fit_clock` keeps (after ``keep_fraction``) for the regression.
+MIN_CLOCK_PINGS = 3
 #: Default margin (m) of the automatic implausible-TDOA filter.
 IMPLAUSIBLE_MARGIN_DEFAULT = 1.0
 STATUS_NAMES: tuple[str, ...] = tuple(_core.STATUS_NAMES)
@@ -94,6 +96,36 @@ def _status_names(codes: np.ndarray) -> np.ndarray:
     names = np.array(list(STATUS_NAMES) + ["unknown"])
     c = np.asarray(codes, dtype=np.int64)
     return names[np.where((c >= 0) & (c < len(STATUS_NAMES)), c, len(STATUS_NAMES))]
+
+
+def _check_header(name: str, path: Path, columns: Sequence[str]) -> None:
+    """Check the header line of a CSV file: exactly the ``columns`` (in any order).
+
+    Raises
+    ------
+    InputError
+        Naming the file and the column: an empty, duplicate or unknown column name, or a missing
+        column (the message lists the expected header).
+    """
+    expected = ",".join(columns)
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            header = next(csv.reader(fh, skipinitialspace=True), [])
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise InputError(f"{name}: not a readable CSV file ({e})") from None
+    seen: set[str] = set()
+    for k, raw in enumerate(header):
+        c = raw.strip()
+        if c == "":
+            raise InputError(f"{name}, line 1, column {k + 1}: empty column name (expected {expected})")
+        if c in seen:
+            raise InputError(f"{name}, line 1, column '{c}': duplicate column (expected {expected})")
+        if c not in columns:
+            raise InputError(f"{name}, line 1, column '{c}': unknown column (expected {expected})")
+        seen.add(c)
+    missing = [c for c in columns if c not in seen]
+    if missing:
+        raise InputError(f"{name}: missing column(s) {', '.join(missing)} (expected {expected})")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -172,8 +204,9 @@ def read_arrivals(path: str | Path) -> ArrivalTable:
     Raises
     ------
     InputError
-        Naming the file and line of a missing column, a non-numeric or non-finite time, a
-        duplicate ``(event, receiver)`` pair, and the table-level problems of :class:`ArrivalTable`.
+        Naming the file and line of a missing, unknown or duplicate column, a non-numeric or
+        non-finite time, a duplicate ``(event, receiver)`` pair, and the table-level problems of
+        :class:`ArrivalTable`.
     """
     import pandas as pd
 
@@ -185,11 +218,8 @@ def read_arrivals(path: str | Path) -> ArrivalTable:
         df = pd.read_csv(p, dtype=str, keep_default_na=False, skipinitialspace=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
         raise InputError(f"{name}: not a readable CSV file ({e})") from None
-    cols = [c.strip() for c in df.columns]
-    missing = [c for c in ("event", "receiver", "time") if c not in cols]
-    if missing:
-        raise InputError(f"{name}: missing column(s) {', '.join(missing)} (expected event,receiver,time)")
-    df.columns = cols
+    _check_header(name, p, ("event", "receiver", "time"))
+    df.columns = [c.strip() for c in df.columns]
     if len(df) == 0:
         raise InputError(f"{name}: no data rows")
     ev = df["event"].str.strip().to_numpy()
@@ -852,24 +882,43 @@ def fit_clock(
     reply : array_like, shape (P,)
         Node clock when the reply arrived (s), ``>= send``.
     keep_fraction : float
-        Fraction of the pings with the lowest round-trip time kept for the regression.
+        Fraction of the pings with the lowest round-trip time kept for the regression (at least
+        :data:`MIN_CLOCK_PINGS` of them must be kept).
 
     Raises
     ------
     InputError
-        Non-monotonic timestamps, a reply before its send, fewer than two pings.
+        Non-monotonic timestamps, a reply before its send, or fewer than :data:`MIN_CLOCK_PINGS`
+        pings kept (a line through two points has no residual: any drift would be reported).
     """
-    d = _core.fit_clock(
-        as_float_array("send", send, 1),
-        as_float_array("receive", receive, 1),
-        as_float_array("reply", reply, 1),
-        keep_fraction=as_float("keep_fraction", keep_fraction, positive=True),
-    )
+    kf = as_float("keep_fraction", keep_fraction, positive=True)
+    s, m, r = (as_float_array(n, v, 1) for n, v in (("send", send), ("receive", receive), ("reply", reply)))
+    if 0 < s.shape[0] < MIN_CLOCK_PINGS and s.shape == m.shape == r.shape:
+        raise InputError(
+            f"{s.shape[0]} ping(s); the offset and drift regression needs at least {MIN_CLOCK_PINGS}"
+        )
+    d = _core.fit_clock(s, m, r, keep_fraction=kf)
+    if int(d["n_used"]) < MIN_CLOCK_PINGS:
+        n = int(d["n_pings"])
+        need = max(MIN_CLOCK_PINGS, math.ceil(MIN_CLOCK_PINGS / kf - 1e-9))
+        raise InputError(
+            f"{int(d['n_used'])} of {n} pings kept (keep fraction {kf:g}); the offset and drift "
+            f"regression needs at least {MIN_CLOCK_PINGS} kept pings: record at least {need} pings "
+            "or raise the keep fraction"
+        )
     return ClockFit(node=node, **d)
 
 
 def read_pings(path: str | Path) -> dict[str, FloatArray]:
-    """Read ``node,send,receive,reply`` rows (seconds) into ``{node: (P, 3) array}`` in file order."""
+    """Read ``node,send,receive,reply`` rows (seconds) into ``{node: (P, 3) array}`` in file order.
+
+    Raises
+    ------
+    InputError
+        Naming the file, line, column and value: a missing, unknown or duplicate column, an empty
+        node id, a non-numeric or non-finite time, timestamps of a node that do not increase, a
+        reply before its send.
+    """
     import pandas as pd
 
     name = str(path)
@@ -879,10 +928,8 @@ def read_pings(path: str | Path) -> dict[str, FloatArray]:
         df = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
         raise InputError(f"{name}: not a readable CSV file ({e})") from None
+    _check_header(name, Path(path), ("node", "send", "receive", "reply"))
     df.columns = [c.strip() for c in df.columns]
-    missing = [c for c in ("node", "send", "receive", "reply") if c not in df.columns]
-    if missing:
-        raise InputError(f"{name}: missing column(s) {', '.join(missing)} (expected node,send,receive,reply)")
     if len(df) == 0:
         raise InputError(f"{name}: no data rows")
     vals = {}
@@ -894,6 +941,9 @@ def read_pings(path: str | Path) -> dict[str, FloatArray]:
             raise InputError(f"{name}, line {k + 2}, column '{col}': value {df[col].iloc[k]!r} is not a finite number")
         vals[col] = v
     nodes = df["node"].str.strip().to_numpy()
+    for k in range(len(df)):
+        if not nodes[k]:
+            raise InputError(f"{name}, line {k + 2}, column 'node': empty node id")
     out: dict[str, FloatArray] = {}
     for node in dict.fromkeys(nodes.tolist()):
         rows = np.flatnonzero(nodes == node)
@@ -901,15 +951,18 @@ def read_pings(path: str | Path) -> dict[str, FloatArray]:
         for col, k in (("send", 0), ("receive", 1)):
             bad = np.flatnonzero(np.diff(t[:, k]) <= 0)
             if bad.size:
-                line = int(rows[bad[0] + 1]) + 2
+                line, prev = int(rows[bad[0] + 1]) + 2, int(rows[bad[0]]) + 2
                 raise InputError(
                     f"{name}, line {line}, column '{col}': node {node!r} timestamps are not increasing "
-                    f"({t[bad[0] + 1, k]!r} after {t[bad[0], k]!r})"
+                    f"(value {float(t[bad[0] + 1, k])!r} after {float(t[bad[0], k])!r} on line {prev})"
                 )
         bad = np.flatnonzero(t[:, 2] < t[:, 0])
         if bad.size:
             line = int(rows[bad[0]]) + 2
-            raise InputError(f"{name}, line {line}: node {node!r} reply {t[bad[0], 2]!r} before send {t[bad[0], 0]!r}")
+            raise InputError(
+                f"{name}, line {line}, column 'reply': node {node!r} reply {float(t[bad[0], 2])!r} is before "
+                f"its send {float(t[bad[0], 0])!r}"
+            )
         out[str(node)] = t
     return out
 
@@ -949,7 +1002,11 @@ def read_clocks(path: str | Path) -> dict[str, ClockFit]:
     name = str(path)
     if not Path(path).is_file():
         raise InputError(f"{name}: no such file")
-    df = pd.read_csv(path, dtype=str, keep_default_na=False)
+    try:
+        df = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
+        raise InputError(f"{name}: not a readable CSV file ({e})") from None
+    df.columns = [c.strip() for c in df.columns]
     need = ("node", "offset", "rate")
     if any(c not in df.columns for c in need):
         raise InputError(f"{name}: expected columns node,offset,rate,... (a file written by clocksync)")
@@ -961,7 +1018,8 @@ def read_clocks(path: str | Path) -> dict[str, ClockFit]:
             raise InputError(f"{name}, line {int(k) + 2}: offset/rate are not numbers") from None  # type: ignore[call-overload]
         if not (math.isfinite(off) and math.isfinite(rate) and rate > 0):
             raise InputError(f"{name}, line {int(k) + 2}: node {row['node']!r} has no valid clock fit")  # type: ignore[call-overload]
-        out[str(row["node"])] = ClockFit(str(row["node"]), off, rate, (rate - 1) * 1e6, math.nan, 0, 0, math.nan, "ok")
+        node = str(row["node"]).strip()
+        out[node] = ClockFit(node, off, rate, (rate - 1) * 1e6, math.nan, 0, 0, math.nan, "ok")
     return out
 
 
@@ -1081,30 +1139,30 @@ def match_onsets(
 
 
 def read_wav(path: str | Path) -> tuple[FloatArray, float]:
-    """Read a PCM WAV file (8/16/24/32-bit integer) as float64 samples ``(N, C)`` in ``[-1, 1)``
-    and its sample rate (Hz), with the standard library's :mod:`wave`."""
-    name = str(path)
-    try:
-        with wave.open(str(path), "rb") as w:
-            n, ch, width, fs = w.getnframes(), w.getnchannels(), w.getsampwidth(), w.getframerate()
-            raw = w.readframes(n)
-    except FileNotFoundError:
-        raise InputError(f"{name}: no such file") from None
-    except (wave.Error, EOFError) as e:
-        raise InputError(f"{name}: not a PCM WAV file ({e})") from None
-    if width == 1:
-        x = (np.frombuffer(raw, dtype=np.uint8).astype(np.float64) - 128.0) / 128.0
-    elif width == 2:
-        x = np.frombuffer(raw, dtype="<i2").astype(np.float64) / 32768.0
-    elif width == 3:
-        b = np.frombuffer(raw, dtype=np.uint8).reshape(-1, 3).astype(np.int32)
-        v = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
-        v = np.where(v >= 1 << 23, v - (1 << 24), v)
-        x = v.astype(np.float64) / float(1 << 23)
-    elif width == 4:
-        x = np.frombuffer(raw, dtype="<i4").astype(np.float64) / float(1 << 31)
-    else:
-        raise InputError(f"{name}: unsupported sample width {width} bytes")
-    if fs <= 0:
-        raise InputError(f"{name}: sample rate {fs} Hz")
-    return x.reshape(-1, ch), float(fs)
+    """Read a recording (WAV of any sample format, FLAC, anything libsndfile reads) with
+    :mod:`soundfile`.
+
+    Parameters
+    ----------
+    path : str or Path
+        One audio file.
+
+    Returns
+    -------
+    samples : ndarray, shape (N, C), float64
+        Samples in ``[-1, 1]`` (float files as stored).
+    sample_rate : float
+        Hz.
+
+    Raises
+    ------
+    InputError
+        Naming the file: missing, not audio, truncated (the header announces more samples than the
+        file holds), or without samples.
+    """
+    from hyperfix.audio import read_recording
+
+    if Path(path).is_dir():
+        raise InputError(f"{path}: is a directory, not an audio file")
+    x, fs = read_recording(path)
+    return np.asarray(x, dtype=np.float64), float(fs)

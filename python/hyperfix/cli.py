@@ -109,26 +109,37 @@ def _positive(v: float) -> bool:
 
 
 def _write_outputs(writes: Sequence[tuple[Path, Callable[[Path], None]]]) -> None:
-    """Write several outputs (each atomically); if one fails, remove those this call created.
+    """Write several outputs as one transaction: all of them, or none and every old file kept.
+
+    Each writer writes to a hidden staging file beside its target (same directory, a name that
+    ends with the target's, so formats chosen by suffix are kept); only when every writer has
+    succeeded are the staging files renamed over the targets.
 
     Raises
     ------
     InputError
-        When two outputs are the same file.
+        When two outputs are the same file, or an output's directory does not exist.
     """
     targets = [Path(t) for t, _ in writes]
     if len({os.path.abspath(t) for t in targets}) != len(targets):
         names = ", ".join(str(t) for t in targets)
         raise InputError(f"the output files must be different ({names})")
-    existed = [t.exists() for t in targets]
+    for t in targets:
+        parent = t.parent if str(t.parent) else Path(".")
+        if not parent.is_dir():
+            raise InputError(f"{t}: the directory {parent} does not exist")
+        if t.is_dir():
+            raise InputError(f"{t}: is a directory")
+    staged = [t.with_name(f".hyperfix-{os.getpid()}-{k}-{t.name}") for k, t in enumerate(targets)]
     try:
-        for t, write in writes:
-            write(t)
+        for (_, write), tmp in zip(writes, staged, strict=True):
+            write(tmp)
     except BaseException:
-        for t, e in zip(targets, existed):
-            if not e and t.exists():
-                t.unlink()
+        for tmp in staged:
+            tmp.unlink(missing_ok=True)
         raise
+    for tmp, t in zip(staged, targets, strict=True):
+        os.replace(tmp, t)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -179,12 +190,14 @@ def _check_smooth_options(args: argparse.Namespace, needs: str | None) -> None:
             ("--sensors-out", args.sensors_out is not None),
             ("--smooth-iterations", args.smooth_iterations is not None),
             ("--min-start-inliers", args.min_start_inliers is not None),
+            ("--max-jump", args.max_jump is not None),
         ):
             if given:
                 raise InputError(f"{option} needs {needs}")
     _check("--lambda", args.lam, lambda v: math.isfinite(v) and v >= 0, "must be finite and >= 0")
     _check("--smooth-iterations", args.smooth_iterations, lambda v: v >= 1, "must be >= 1")
     _check("--min-start-inliers", args.min_start_inliers, lambda v: v >= 0, "must be >= 0")
+    _check("--max-jump", args.max_jump, lambda v: v > 0, "must be > 0 metres (inf turns the test off)")
 
 
 def _smooth_kwargs(args: argparse.Namespace) -> dict[str, Any]:
@@ -196,6 +209,7 @@ def _smooth_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         if args.smooth_iterations is None
         else args.smooth_iterations,
         "min_start_inliers": args.min_start_inliers,
+        "max_jump": args.max_jump,
         "threads": args.threads,
     }
 
@@ -578,6 +592,14 @@ def _add_smooth_options(p: Any) -> None:
         metavar="K",
         help="trust a frame's start only when K pairs agree with it within --threshold, else "
         "interpolate it from trusted neighbours (default max(D + 2, 15 %% of the pairs); 0 trusts all)",
+    )
+    p.add_argument(
+        "--max-jump",
+        type=float,
+        default=None,
+        metavar="M",
+        help="nor when it lies more than M metres from the median of the trusted starts within 10 "
+        "frames (an echo's consistent wrong position; default 15 %% of the array's half-extent; inf: off)",
     )
     p.add_argument(
         "--sensors-out",

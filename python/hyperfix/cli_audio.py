@@ -150,7 +150,12 @@ def _region(text: str | None) -> Any:
         return "auto"
     if text == "none":
         return None
-    v = _floats(text, "--region", 6) if text.count(",") == 5 else _floats(text, "--region", 4)
+    if text.count(",") not in (3, 5):
+        raise InputError(
+            f"--region {text!r}: expected 4 numbers xmin,ymin,xmax,ymax (2-D) or 6 numbers "
+            "xmin,ymin,zmin,xmax,ymax,zmax (3-D), or auto or none"
+        )
+    v = _floats(text, "--region", text.count(",") + 1)
     h = len(v) // 2
     return (v[:h], v[h:])
 

@@ -51,16 +51,95 @@ def _triplet(text: str) -> list[str]:
     return parts
 
 
+def _check_outputs(*paths: str | None) -> list[Path]:
+    """Check the output files before anything is computed (the given ones; ``None`` = not asked).
+
+    Raises
+    ------
+    InputError
+        Two outputs are the same file, an output is a directory, or its directory does not exist
+        or is not writable.
+    """
+    import os
+
+    targets = [Path(t) for t in paths if t is not None]
+    if len({os.path.abspath(t) for t in targets}) != len(targets):
+        raise InputError(f"the output files must be different ({', '.join(str(t) for t in targets)})")
+    for t in targets:
+        parent = t.parent if str(t.parent) else Path(".")
+        if not parent.is_dir():
+            raise InputError(f"{t}: the directory {parent} does not exist")
+        if t.is_dir():
+            raise InputError(f"{t}: is a directory")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"{t}: the directory {parent} is not writable")
+    return targets
+
+
+def _commit(writes: Sequence[tuple[Path, Any]]) -> None:
+    """Write every output or none (staged beside the targets, renamed at the end)."""
+    from hyperfix.cli import _write_outputs
+
+    _write_outputs(writes)
+
+
+def _plot_format(path: str) -> str:
+    """The image format of ``--plot`` from its suffix (png when there is none)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fmt = Path(path).suffix.lower().lstrip(".") or "png"
+    supported = FigureCanvasAgg.get_supported_filetypes()
+    if fmt not in supported:
+        raise InputError(f"--plot {path}: unknown image format {fmt!r} (use one of {', '.join(sorted(supported))})")
+    return fmt
+
+
+def _check_triplet(triplet: Sequence[str] | None, receivers: Sequence[str], source: str) -> list[str] | None:
+    """The ``--triplet`` ids, checked against the receivers of the arrivals file."""
+    if triplet is None:
+        return None
+    bad = [t for t in triplet if t not in receivers]
+    if bad:
+        raise InputError(
+            f"--triplet {','.join(triplet)}: receiver(s) {', '.join(bad)} not in {source} "
+            f"(receivers: {', '.join(receivers)})"
+        )
+    if len(set(triplet)) != 3:
+        raise InputError(f"--triplet {','.join(triplet)}: the three receivers must differ")
+    return list(triplet)
+
+
+def _truth_rows(truth: Any, ids: Sequence[str], dim: int) -> np.ndarray:
+    """Rows of ``truth`` (a SensorTable) for the receivers ``ids``, checked before computing."""
+    index = {s: k for k, s in enumerate(truth.ids)}
+    missing = [r for r in ids if r not in index]
+    if missing:
+        raise InputError(
+            f"{truth.source}: no position for receiver(s) {', '.join(missing)} of the arrivals "
+            f"(the file has ids {', '.join(truth.ids[:10])}{', ...' if len(truth.ids) > 10 else ''})"
+        )
+    y = np.asarray(truth.positions[[index[r] for r in ids]], dtype=np.float64)
+    if y.shape[1] != dim:
+        raise InputError(f"{truth.source}: {y.shape[1]}-D truth for a {dim}-D network (--dim {dim})")
+    return y
+
+
 def _cmd_ellipse(args: argparse.Namespace) -> int:
     from hyperfix import calibrate as cal
     from hyperfix.io import read_sensors, write_sensors
     from hyperfix.results import SensorTable
 
+    # Everything that can be checked is checked before computing; nothing is written unless
+    # every output can be.
+    _check_outputs(args.out, args.plot)
+    fmt = _plot_format(args.plot) if args.plot else None
+    if args.dim == 3 and args.refine:
+        raise InputError("--refine: the near-field refinement is 2-D here; use --dim 2")
     arr = cal.read_arrivals(args.arrivals)
+    triplet = _check_triplet(args.triplet, arr.receivers, args.arrivals)
     truth = read_sensors(args.truth) if args.truth else None
+    y = _truth_rows(truth, arr.receivers, args.dim) if truth is not None else None
     if args.dim == 3:
-        if args.refine:
-            raise InputError("--refine: the near-field refinement is 2-D here; use --dim 2")
         ff = cal.farfield_calibrate(arr, dim=3, speed_of_sound=args.speed_of_sound)
         status, note, positions = ff.status, ff.note, ff.receivers
         print(f"far-field factorisation: {ff}")
@@ -85,25 +164,32 @@ def _cmd_ellipse(args: argparse.Namespace) -> int:
         # Degenerate geometry is bad luck, not bad input: say so, write nothing, exit 1.
         print(f"hyperfix ellipse: no network ({status}): {note}", file=sys.stderr)
         return 1
-    write_sensors(args.out, SensorTable(tuple(arr.receivers), positions))
     aligned = None
-    if truth is not None:
-        aligned = _against_truth(arr.receivers, positions, truth, net)
-    if args.plot:
-        _plot(args, arr, net, positions, aligned)
+    if y is not None:
+        aligned = _against_truth(positions, y, net)
+    table = SensorTable(tuple(arr.receivers), positions)
+    writes: list[tuple[Path, Any]] = [(Path(args.out), lambda p: write_sensors(p, table))]
+    fig = _plot(args, arr, net, positions, aligned, triplet) if args.plot else None
+    try:
+        if fig is not None:
+            writes.append((Path(args.plot), lambda p: _save_figure(fig, p, fmt)))
+        _commit(writes)
+    finally:
+        if fig is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
     return 0
 
 
-def _against_truth(ids: Sequence[str], positions: np.ndarray, truth: Any, net: Any) -> np.ndarray:
+def _save_figure(fig: Any, path: Path, fmt: str | None) -> None:
+    with open(path, "wb") as fh:
+        fig.savefig(fh, format=fmt, dpi=110)
+
+
+def _against_truth(positions: np.ndarray, y: np.ndarray, net: Any) -> np.ndarray:
     from hyperfix import calibrate as cal
 
-    index = {s: k for k, s in enumerate(truth.ids)}
-    missing = [r for r in ids if r not in index]
-    if missing:
-        raise InputError(f"{truth.source}: no position for receiver(s) {', '.join(missing)}")
-    y = truth.positions[[index[r] for r in ids]]
-    if y.shape[1] != positions.shape[1]:
-        raise InputError(f"{truth.source}: {y.shape[1]}-D truth for a {positions.shape[1]}-D network")
     a = cal.procrustes(positions, y)
     print(f"error after Procrustes: mean {a.mean:.4f} m (std {a.std:.4f}), rms {a.rms:.4f} m, max {a.errors.max():.4f} m")
     if net is not None and net.selfcal is not None:
@@ -112,7 +198,15 @@ def _against_truth(ids: Sequence[str], positions: np.ndarray, truth: Any, net: A
     return np.column_stack([a.aligned, y])
 
 
-def _plot(args: argparse.Namespace, arr: Any, net: Any, positions: np.ndarray, aligned: np.ndarray | None) -> None:
+def _plot(
+    args: argparse.Namespace,
+    arr: Any,
+    net: Any,
+    positions: np.ndarray,
+    aligned: np.ndarray | None,
+    triplet: list[str] | None,
+) -> Any:
+    """The figure (not saved): one triplet's TDOA ellipse and the network."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -122,78 +216,145 @@ def _plot(args: argparse.Namespace, arr: Any, net: Any, positions: np.ndarray, a
 
     dim = positions.shape[1]
     fig = plt.figure(figsize=(11, 5))
-    ax1 = fig.add_subplot(1, 2, 1)
-    if net is not None:
-        ids = list(arr.receivers)
-        tri = args.triplet or ids[:3]
-        bad = [t for t in tri if t not in ids]
-        if bad:
-            raise InputError(f"--triplet: unknown receiver(s) {', '.join(bad)}")
-        k = [ids.index(t) for t in tri]
-        pts = cal.tdoa_points(arr, k, speed_of_sound=args.speed_of_sound)
-        ax1.plot(pts[:, 0], pts[:, 1], "o", ms=4, label="TDOA pairs")
-        fit = cal.fit_ellipse(pts, method=args.method) if len(pts) >= 3 else None
-        if fit is not None and fit.status == "ok":
-            th = np.linspace(0, 2 * np.pi, 400)
-            p = np.array([[fit.d1, 0.0], [fit.d2 * math.cos(fit.alpha), fit.d2 * math.sin(fit.alpha)]])
-            e = p @ np.vstack([np.cos(th), np.sin(th)])
-            ax1.plot(e[0], e[1], "-", label=f"{fit.method} fit: d1 = {fit.d1:.2f} m, d2 = {fit.d2:.2f} m")
-        ax1.set_xlabel(f"c (t_{tri[1]} - t_{tri[0]}) (m)")
-        ax1.set_ylabel(f"c (t_{tri[2]} - t_{tri[0]}) (m)")
-        ax1.set_title(f"TDOA ellipse of receivers ({', '.join(tri)})")
-        ax1.axis("equal")
-        ax1.legend(fontsize=8)
-    else:
-        ax1.axis("off")
-    ax2 = fig.add_subplot(1, 2, 2)
-    if aligned is not None:
-        est, y = aligned[:, :dim], aligned[:, dim:]
-        ax2.plot(y[:, 0], y[:, 1], "ks", mfc="none", ms=9, label="truth")
-        ax2.plot(est[:, 0], est[:, 1], "r+", ms=10, label="estimated (after Procrustes)")
-        for i, r in enumerate(arr.receivers):
-            ax2.annotate(r, (float(y[i, 0]), float(y[i, 1])), xytext=(4, 4), textcoords="offset points", fontsize=8)
-    else:
-        ax2.plot(positions[:, 0], positions[:, 1], "r+", ms=10, label="estimated")
-        for i, r in enumerate(arr.receivers):
-            ax2.annotate(r, (float(positions[i, 0]), float(positions[i, 1])), xytext=(4, 4),
-                         textcoords="offset points", fontsize=8)
-    ax2.set_xlabel("x (m)")
-    ax2.set_ylabel("y (m)")
-    ax2.set_title("network" + (" against the truth" if aligned is not None else ""))
-    ax2.axis("equal")
-    ax2.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(args.plot, dpi=110)
-    plt.close(fig)
+    try:
+        ax1 = fig.add_subplot(1, 2, 1)
+        if net is not None:
+            ids = list(arr.receivers)
+            tri = triplet or ids[:3]
+            k = [ids.index(t) for t in tri]
+            pts = cal.tdoa_points(arr, k, speed_of_sound=args.speed_of_sound)
+            ax1.plot(pts[:, 0], pts[:, 1], "o", ms=4, label="TDOA pairs")
+            fit = cal.fit_ellipse(pts, method=args.method) if len(pts) >= 3 else None
+            if fit is not None and fit.status == "ok":
+                th = np.linspace(0, 2 * np.pi, 400)
+                p = np.array([[fit.d1, 0.0], [fit.d2 * math.cos(fit.alpha), fit.d2 * math.sin(fit.alpha)]])
+                e = p @ np.vstack([np.cos(th), np.sin(th)])
+                ax1.plot(e[0], e[1], "-", label=f"{fit.method} fit: d1 = {fit.d1:.2f} m, d2 = {fit.d2:.2f} m")
+            ax1.set_xlabel(f"c (t_{tri[1]} - t_{tri[0]}) (m)")
+            ax1.set_ylabel(f"c (t_{tri[2]} - t_{tri[0]}) (m)")
+            ax1.set_title(f"TDOA ellipse of receivers ({', '.join(tri)})")
+            ax1.axis("equal")
+            ax1.legend(fontsize=8)
+        else:
+            ax1.axis("off")
+        ax2 = fig.add_subplot(1, 2, 2)
+        if aligned is not None:
+            est, y = aligned[:, :dim], aligned[:, dim:]
+            ax2.plot(y[:, 0], y[:, 1], "ks", mfc="none", ms=9, label="truth")
+            ax2.plot(est[:, 0], est[:, 1], "r+", ms=10, label="estimated (after Procrustes)")
+            for i, r in enumerate(arr.receivers):
+                ax2.annotate(r, (float(y[i, 0]), float(y[i, 1])), xytext=(4, 4), textcoords="offset points", fontsize=8)
+        else:
+            ax2.plot(positions[:, 0], positions[:, 1], "r+", ms=10, label="estimated")
+            for i, r in enumerate(arr.receivers):
+                ax2.annotate(r, (float(positions[i, 0]), float(positions[i, 1])), xytext=(4, 4),
+                             textcoords="offset points", fontsize=8)
+        ax2.set_xlabel("x (m)")
+        ax2.set_ylabel("y (m)")
+        ax2.set_title("network" + (" against the truth" if aligned is not None else ""))
+        ax2.axis("equal")
+        ax2.legend(fontsize=8)
+        fig.tight_layout()
+    except BaseException:
+        plt.close(fig)
+        raise
+    return fig
+
+
+def _open_recordings(paths: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Check every recording (readable, not truncated, one sample rate) before reading samples.
+
+    Returns
+    -------
+    ids : list of str
+        One receiver id per channel: the file name, or ``name:channel`` for multi-channel files.
+    devices : list of str
+        The file name of each channel (the device whose clock applies).
+    """
+    from hyperfix.audio import open_recording
+
+    recs: list[Any] = []
+    ids: list[str] = []
+    devices: list[str] = []
+    for path in paths:
+        if Path(path).is_dir():
+            raise InputError(f"{path}: is a directory, not an audio file")
+        rec = open_recording(path)
+        if recs and rec.sample_rate != recs[0].sample_rate:
+            raise InputError(
+                f"sample rates differ: {paths[0]} has {recs[0].sample_rate:g} Hz but {path} has "
+                f"{rec.sample_rate:g} Hz (resample the recordings to one rate)"
+            )
+        recs.append(rec)
+        stem = Path(path).stem
+        for ch in range(rec.n_channels):
+            ids.append(stem if rec.n_channels == 1 else f"{stem}:{ch}")
+            devices.append(stem)
+    return ids, devices
+
+
+def _clock_of(clocks: dict[str, Any], rid: str, device: str) -> Any:
+    """The clock of a receiver: its own id, else its recording's name (one device, one clock)."""
+    return clocks.get(rid, clocks.get(device))
 
 
 def _cmd_onsets(args: argparse.Namespace) -> int:
     from hyperfix import calibrate as cal
 
+    _check_outputs(args.out)
+    ids, devices = _open_recordings(args.recordings)
+    if len(ids) < 3:
+        raise InputError(
+            f"at least 3 recordings (receivers) are needed, got {len(ids)} "
+            f"({', '.join(ids)}); self-localisation needs three receivers hearing every event"
+        )
+    if args.ids:
+        names = [s.strip() for s in args.ids.split(",")]
+        if len(names) != len(ids) or not all(names):
+            raise InputError(f"--ids {args.ids}: {len(names)} ids for {len(ids)} receivers ({', '.join(ids)})")
+        if len(set(names)) != len(names):
+            dup = next(n for n in names if names.count(n) > 1)
+            raise InputError(f"--ids {args.ids}: duplicate id {dup!r}")
+        ids = names
+    elif len(set(ids)) != len(ids):
+        dup = next(r for r in ids if ids.count(r) > 1)
+        raise InputError(
+            f"recordings: two recordings have the same name {dup!r} (receiver ids come from file names; "
+            "give --ids)"
+        )
+    if not 3 <= args.min_receivers <= len(ids):
+        raise InputError(
+            f"--min-receivers {args.min_receivers}: must be between 3 and the number of receivers ({len(ids)})"
+        )
+    clocks = None
+    if args.clocks:
+        clocks = cal.read_clocks(args.clocks)
+        missing = [r for r, dev in zip(ids, devices) if _clock_of(clocks, r, dev) is None]
+        if len(missing) == len(ids):
+            raise InputError(
+                f"{args.clocks}: no clock for any receiver: {', '.join(missing)} are missing "
+                f"(the file has nodes {', '.join(clocks) or 'none'})"
+            )
+        if missing:
+            print(f"no clock for {', '.join(missing)} in {args.clocks}: taken to be on master time")
     onsets: list[np.ndarray] = []
-    ids: list[str] = []
+    k = 0
     for path in args.recordings:
         x, fs = cal.read_wav(path)
-        stem = Path(path).stem
         for ch in range(x.shape[1]):
             on = cal.detect_onsets(
                 x[:, ch], fs, threshold=args.threshold, noise_window_s=args.noise_window, holdoff_s=args.holdoff
             )
-            onsets.append(on.time)
-            ids.append(stem if x.shape[1] == 1 else f"{stem}:{ch}")
-            print(f"{ids[-1]}: {len(on)} onsets")
-    if len(set(ids)) != len(ids):
-        raise InputError("recordings: two recordings have the same name (receiver ids come from file names)")
-    if args.ids:
-        names = [s.strip() for s in args.ids.split(",")]
-        if len(names) != len(ids) or not all(names):
-            raise InputError(f"--ids: {len(names)} ids for {len(ids)} channels")
-        ids = names
-    if args.clocks:
-        clocks = cal.read_clocks(args.clocks)
-        onsets = [clocks[r].to_master(o) if r in clocks else o for r, o in zip(ids, onsets)]
+            t = on.time
+            if clocks is not None:
+                c = _clock_of(clocks, ids[k], devices[k])
+                if c is not None:
+                    t = c.to_master(t)
+            onsets.append(t)
+            print(f"{ids[k]}: {len(on)} onsets")
+            k += 1
     table = cal.match_onsets(onsets, max_spread_s=args.max_spread, min_receivers=args.min_receivers, receivers=ids)
-    cal.write_arrivals(args.out, table)
+    _commit([(Path(args.out), lambda p: cal.write_arrivals(p, table))])
     print(f"{len(table.events)} events written to {args.out}")
     return 0
 
@@ -201,11 +362,15 @@ def _cmd_onsets(args: argparse.Namespace) -> int:
 def _cmd_clocksync(args: argparse.Namespace) -> int:
     from hyperfix import calibrate as cal
 
+    _check_outputs(args.out)
     pings = cal.read_pings(args.pings)
-    clocks = cal.fit_clocks(pings, keep_fraction=args.keep_fraction)
+    try:
+        clocks = cal.fit_clocks(pings, keep_fraction=args.keep_fraction)
+    except InputError as e:
+        raise InputError(f"{args.pings}: {e}") from None
     for c in clocks.values():
         print(c)
-    cal.write_clocks(args.out, clocks)
+    _commit([(Path(args.out), lambda p: cal.write_clocks(p, clocks))])
     return 0
 
 
@@ -239,9 +404,10 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "onsets",
         help="onset times of impulsive sounds in recordings, matched into events",
-        description="One receiver per WAV file (id = file name) or per channel (id = name:channel).",
+        description="One receiver per audio file (id = file name) or per channel (id = name:channel).",
     )
-    p.add_argument("recordings", nargs="+", metavar="REC.wav")
+    p.add_argument("recordings", nargs="+", metavar="REC.wav",
+                   help="WAV, FLAC or any format libsndfile reads; all at one sample rate")
     p.add_argument("--out", required=True, metavar="A.csv", help="event,receiver,time")
     p.add_argument("--threshold", type=_positive, default=8.0, metavar="K", help="noise std multiples (default 8)")
     p.add_argument("--noise-window", type=_positive, default=0.5, metavar="S", help="noise window (s)")
@@ -250,7 +416,10 @@ def register(subparsers: Any) -> None:
                    help="largest arrival spread of one event (s; array size / c)")
     p.add_argument("--min-receivers", type=int, default=3, metavar="N", help="receivers per event (default 3)")
     p.add_argument("--ids", default=None, metavar="A,B,...", help="receiver ids instead of file names")
-    p.add_argument("--clocks", default=None, metavar="clocks.csv", help="map node times to master time")
+    p.add_argument("--clocks", default=None, metavar="clocks.csv",
+                   help="map node times to master time (a receiver's clock is found by its id, else by its "
+                   "file name; receivers without one, such as the master, are taken as master time, but at "
+                   "least one must have a clock)")
     p.set_defaults(func=_cmd_onsets)
 
     p = subparsers.add_parser(

@@ -578,6 +578,7 @@ def smooth(
     refine_sensors: bool = False,
     max_iterations: int = 50,
     min_start_inliers: int | None = None,
+    max_jump: float | None = None,
     threads: int | None = None,
 ) -> SmoothResult:
     """Refine a whole source path at once under a smoothness prior (paper 000 eq. 14).
@@ -623,6 +624,12 @@ def smooth(
         neighbours (a wild per-frame estimate would otherwise drag its neighbours away through
         the prior). Default ``max(D + 2, 15 %`` of the frame's pairs``)``, RANSAC's acceptance
         rule; 0 trusts every start.
+    max_jump : float, optional
+        A start that explains enough pairs is still not trusted when it lies farther than this
+        (m) from the median of the trusted starts within 10 frames of it: a wall's image source
+        explains a whole set of pairs (its echoes agree with each other) but jumps off the path.
+        Default 15 % of the array's half-extent (0.35 m for paper 000's array); ``math.inf``
+        turns the test off.
     threads : int, optional
         Worker threads (default: rayon's global pool).
 
@@ -669,6 +676,9 @@ def smooth(
         if min_start_inliers is None
         else as_int("min_start_inliers", min_start_inliers, minimum=0, maximum=MAX_COUNT)
     )
+    jump = None if max_jump is None else as_float("max_jump", max_jump, finite=False)
+    if jump is not None and not jump > 0:
+        raise InputError(f"max_jump = {jump}: must be > 0 metres (inf turns the jump test off)")
     nthreads = _threads(threads)
     pos = _sensor_positions(sensors)
     n, d = pos.shape
@@ -695,6 +705,7 @@ def smooth(
         refine_sensors=bool(refine_sensors),
         max_iterations=iters,
         min_start_inliers=trust,
+        max_jump=jump,
         threads=nthreads,
     )
     position = np.asarray(out["position"], dtype=np.float64)

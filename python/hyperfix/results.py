@@ -131,15 +131,16 @@ def as_int(name: str, value: Any, *, minimum: int | None = None, maximum: int | 
     return v
 
 
-def as_float(name: str, value: Any, *, positive: bool = False) -> float:
-    """``value`` as a finite Python ``float`` (``> 0`` when ``positive``), or :class:`InputError`."""
+def as_float(name: str, value: Any, *, positive: bool = False, finite: bool = True) -> float:
+    """``value`` as a Python ``float``, finite unless ``finite=False`` (NaN is never accepted),
+    ``> 0`` when ``positive``; else :class:`InputError`."""
     if isinstance(value, (bool, np.bool_, str, bytes)):
         raise InputError(f"{name}: expected a number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name}: expected a number, got {_describe(value)}") from None
-    if not math.isfinite(v):
+    if math.isnan(v) or (finite and not math.isfinite(v)):
         raise InputError(f"{name} = {v}: must be finite")
     if positive and not v > 0.0:
         raise InputError(f"{name} = {v}: must be > 0")

@@ -9,6 +9,7 @@ off).
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -43,10 +44,10 @@ REGION_MARGIN = 0.5
 #: Rounds of RANSAC on the frames whose solution left the region, each without the previous
 #: solution's inliers (an image source's consensus: image sources lie outside the room).
 REGION_RETRIES = 2
-#: A frame whose position is farther than MAX_JUMP (m) from the median of the positions within
-#: JUMP_WINDOW_S (s) around it is not trusted as a start of the smoother.
+#: A frame whose position is farther than MAX_JUMP (m) from the median of the trusted starts
+#: within 10 frames of it is not trusted as a start of the smoother (the smoother's jump test,
+#: ``hyperfix.smooth(max_jump=...)``).
 MAX_JUMP = 0.3
-JUMP_WINDOW_S = 0.25
 #: RANSAC iteration limit per frame: audio pools (264 candidates, ~90 % outliers) rarely stop
 #: early; 2000 iterations halve the time of 5000 with the same tracks on the demo room.
 RANSAC_ITERATIONS = 2000
@@ -175,25 +176,6 @@ def _subset(pool: TdoaTable, rows: np.ndarray) -> TdoaTable:
     )
 
 
-def _untrusted_jumps(pos: np.ndarray, t: np.ndarray, window_s: float, max_jump: float) -> np.ndarray:
-    """Frames farther than ``max_jump`` from the median position of the frames within
-    ``window_s`` of them (at least 3 positioned neighbours needed to judge)."""
-    ok = np.isfinite(pos).all(axis=1)
-    bad = np.zeros(len(pos), dtype=bool)
-    idx = np.flatnonzero(ok)
-    if idx.size < 3:
-        return bad
-    tt = t[idx]
-    lo = np.searchsorted(tt, tt - window_s, side="left")
-    hi = np.searchsorted(tt, tt + window_s, side="right")
-    for n, k in enumerate(idx):
-        if hi[n] - lo[n] < 3:
-            continue
-        med = np.median(pos[idx[lo[n] : hi[n]]], axis=0)
-        bad[k] = float(np.linalg.norm(pos[k] - med)) > max_jump
-    return bad
-
-
 def track_pool(
     sensors: SensorTable,
     pool: TdoaTable,
@@ -218,7 +200,7 @@ def track_pool(
     inliers, twice at most: a consensus outside the room is an image source (a wall's echo seen
     consistently by many pairs), and the direct path's consensus is usually the next one;
     (3) frames still outside, and frames that jump more than ``max_jump`` from the median of
-    their neighbours within 0.25 s, lose their start; (4) the whole path is smoothed (paper 000
+    their neighbours within 10 frames, lose their start (the smoother's jump test); (4) the whole path is smoothed (paper 000
     eq. 14), which also gives the frames without a start their positions.
 
     Parameters
@@ -242,7 +224,7 @@ def track_pool(
         accepts any position.
     max_jump : float or None
         Largest distance (m) from the neighbours' median for a frame to start the smoother
-        (None: no test).
+        (None: no test; see ``max_jump`` of :func:`hyperfix.smooth`).
     seed : int
         RANSAC seed.
     threads : int, optional
@@ -315,8 +297,6 @@ def track_pool(
         n_inliers[where] = per_frame.n_inliers
         if smooth_path and good.any():
             start = np.where(good[:, None], pos, np.nan)
-            if jump is not None:
-                start[_untrusted_jumps(start, t[where], JUMP_WINDOW_S, jump)] = np.nan
             t0 = time.perf_counter()
             sm = smooth(
                 sensors,
@@ -326,6 +306,7 @@ def track_pool(
                 lam=lam,
                 acceleration=acceleration,
                 threshold=thr,
+                max_jump=math.inf if jump is None else jump,
                 threads=threads,
             )
             seconds["smooth"] = time.perf_counter() - t0

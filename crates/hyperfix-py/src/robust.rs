@@ -88,7 +88,7 @@ fn smooth_impl<'py, const D: usize>(
 /// Smooth a whole path (paper 000 eq. 14). See `hyperfix.smooth`.
 #[pyfunction]
 #[pyo3(signature = (sensors, offsets, i, j, z, init, *, times=None, lambda_=None, acceleration=2.0, threshold=0.05,
-    refine_sensors=false, max_iterations=50, min_start_inliers=None, threads=None))]
+    refine_sensors=false, max_iterations=50, min_start_inliers=None, max_jump=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn smooth<'py>(
     py: Python<'py>,
@@ -105,6 +105,7 @@ pub fn smooth<'py>(
     refine_sensors: bool,
     max_iterations: usize,
     min_start_inliers: Option<usize>,
+    max_jump: Option<f64>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = SmoothingOptions {
@@ -114,6 +115,7 @@ pub fn smooth<'py>(
         refine_sensors,
         max_iterations,
         min_start_inliers,
+        max_jump,
     };
     let times = times.map(|t| arrays::vec1(&t));
     match arrays::dimension(&sensors)? {

@@ -39,7 +39,8 @@ fn run(r: &[Point<3>], pairs: &[Tdoa], m: Method) -> Option<Point<3>> {
 }
 
 /// Exactly equivariant methods: (method, absolute tolerance in metres on a ~5 m scene).
-/// Chan-Ho's Stage 2 squares coordinates, so a rotation changes it at second order in the noise.
+/// Chan-Ho's Stage 2 squares coordinates, so a rotation changes it at second order in the noise
+/// (the test adds half its distance from ML to its tolerance).
 const METHODS: [(Method, f64); 5] = [
     (Method::Spherical, 1e-9),
     (Method::Srls, 1e-8),
@@ -60,11 +61,18 @@ proptest! {
         let rot: Matrix3<f64> = Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle).into_inner();
         let t = Vector3::new(tx, ty, tz);
         let r2: Vec<Point<3>> = r.iter().map(|p| rot * p + t).collect();
+        let ml = run(&r, &pairs, Method::Ml);
         for (m, tol) in METHODS {
             let a = run(&r, &pairs, m);
             let b = run(&r2, &pairs, m);
             prop_assert_eq!(a.is_some(), b.is_some(), "{} status changed", m.name());
             if let (Some(a), Some(b)) = (a, b) {
+                // Chan-Ho's frame dependence is second order in its own error: allow half of
+                // its distance from the (equivariant) ML estimate on top of the absolute part.
+                let tol = match (m, ml) {
+                    (Method::ChanHo, Some(ml)) => tol + 0.5 * (a - ml).norm(),
+                    _ => tol,
+                };
                 let d = (rot * a + t - b).norm();
                 prop_assert!(d < tol, "{}: moved by {:.3e} m (tol {:.0e})", m.name(), d, tol);
             }

@@ -110,7 +110,7 @@ fn refining_sensors_repairs_perturbed_microphones() {
             refine_sensors: true,
             acceleration: 2.0,
             max_iterations: 100,
-            min_start_inliers: None,
+            ..SmoothingOptions::default()
         },
     )
     .unwrap();

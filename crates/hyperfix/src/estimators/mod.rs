@@ -621,7 +621,12 @@ fn solve_ml<const D: usize>(
     let rv = reference_vector(ctx, &sel.pairs, opts.reference, opts.noise);
     let starts = ml_starts(ctx, sel, rv.as_ref(), start);
     if starts.is_empty() {
-        return Err(Status::NoRealSolution);
+        // Say why no closed form gave a start: degenerate geometry (e.g. collinear sensors in
+        // 3D) rather than a missing real solution when the plane intersection can tell.
+        return Err(match solve_plane(ctx, sel) {
+            Err(Status::Degenerate) => Status::Degenerate,
+            _ => Status::NoRealSolution,
+        });
     }
     let loss = opts.loss.scaled(1.0 / ctx.scale);
     let mut results: Vec<(Point<D>, crate::refine::LmReport)> = Vec::with_capacity(starts.len());

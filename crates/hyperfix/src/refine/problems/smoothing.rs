@@ -57,7 +57,18 @@ pub struct SmoothingOptions {
     /// would otherwise drag its neighbours away through the prior). `None`: `max(D + 2, 15 %` of
     /// the frame's pairs`)`, the RANSAC acceptance rule; `Some(0)` trusts every start.
     pub min_start_inliers: Option<usize>,
+    /// A start that explains enough pairs is still not trusted when it lies farther than this
+    /// (m) from the median of the trusted starts within [`JUMP_WINDOW_FRAMES`] frames of it (at
+    /// least 3 of them): a wall's image source explains a whole set of pairs (its echoes agree
+    /// with each other), but it jumps off the path. `None`: [`JUMP_SHARE_OF_ARRAY`] of the
+    /// array's half-extent; `f64::INFINITY` turns the test off.
+    pub max_jump: Option<f64>,
 }
+
+/// Frames on each side of a start among which its local median is taken (the jump test).
+pub const JUMP_WINDOW_FRAMES: usize = 10;
+/// Default jump limit as a share of the array's half-extent (0.35 m for paper 000's array).
+pub const JUMP_SHARE_OF_ARRAY: f64 = 0.15;
 
 impl Default for SmoothingOptions {
     fn default() -> Self {
@@ -68,6 +79,7 @@ impl Default for SmoothingOptions {
             refine_sensors: false,
             max_iterations: 50,
             min_start_inliers: None,
+            max_jump: None,
         }
     }
 }
@@ -604,6 +616,44 @@ fn trusted_starts<const D: usize>(
         .collect()
 }
 
+/// The jump test of [`SmoothingOptions::max_jump`] (metres, as the starts): the starts far from the
+/// coordinate-wise median of the trusted starts within `window` frames become `None`.
+fn drop_jumps<const D: usize>(
+    starts: &[Option<Point<D>>],
+    max_jump: f64,
+    window: usize,
+) -> Vec<Option<Point<D>>> {
+    let n = starts.len();
+    (0..n)
+        .into_par_iter()
+        .map(|k| {
+            let p = starts[k]?;
+            let near: Vec<Point<D>> = starts[k.saturating_sub(window)..(k + window + 1).min(n)]
+                .iter()
+                .flatten()
+                .copied()
+                .collect();
+            if near.len() < 3 {
+                return Some(p);
+            }
+            let mut med = Point::<D>::zeros();
+            let mut col: Vec<f64> = Vec::with_capacity(near.len());
+            for a in 0..D {
+                col.clear();
+                col.extend(near.iter().map(|q| q[a]));
+                col.sort_unstable_by(f64::total_cmp);
+                let m = col.len();
+                med[a] = if m % 2 == 1 {
+                    col[m / 2]
+                } else {
+                    0.5 * (col[m / 2 - 1] + col[m / 2])
+                };
+            }
+            ((p - med).norm() <= max_jump).then_some(p)
+        })
+        .collect()
+}
+
 /// The prior weight in use (see [`SmoothingOptions::lambda`]).
 pub fn lambda_of(opts: &SmoothingOptions, times: Option<&[f64]>, median_dt2: f64) -> f64 {
     match (opts.lambda, times) {
@@ -715,6 +765,15 @@ pub fn smooth_path<const D: usize>(
     if opts.max_iterations == 0 {
         return Err(Error::invalid("max_iterations", 0, "must be >= 1"));
     }
+    if let Some(j) = opts.max_jump {
+        if !(j > 0.0) {
+            return Err(Error::invalid(
+                "max_jump",
+                j,
+                "must be > 0 metres (inf turns the jump test off)",
+            ));
+        }
+    }
     for (k, p) in init.iter().enumerate() {
         if let Some(p) = p {
             if let Some(c) = p.iter().position(|v| !v.is_finite()) {
@@ -728,7 +787,11 @@ pub fn smooth_path<const D: usize>(
     }
     let ctx = Context::new(sensors);
     let pool = Pool::new(frames, ctx.scale);
-    let trusted = trusted_starts(&pool, &ctx, init, opts);
+    let mut trusted = trusted_starts(&pool, &ctx, init, opts);
+    let max_jump = opts.max_jump.unwrap_or(JUMP_SHARE_OF_ARRAY * ctx.scale);
+    if max_jump.is_finite() {
+        trusted = drop_jumps(&trusted, max_jump, JUMP_WINDOW_FRAMES);
+    }
     let start = fill_initial(&trusted, times)
         .or_else(|| fill_initial(init, times))
         .ok_or_else(|| Error::invalid("init", "all empty", "no frame has an initial position"))?;
