@@ -3,34 +3,16 @@
 //! Figures go to docs/benchmarks.md.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use hyperfix::minimal::{MinimalSolver, PairObs, PairsSolver, ReferenceSolver};
+use hyperfix::minimal::{MinimalSolver, PairsSolver, ReferenceSolver};
 use hyperfix::synth::{
-    all_pairs, frame_rng, noisy_tdoas, pool_frame, random_sensors, room12, room_path, PoolScene,
+    all_pairs, frame_rng, minimal_samples, noisy_tdoas, pool_frame, room12, room_path, PoolScene,
 };
 use hyperfix::{locate, LocateOptions, Method, NoiseModel, Point, Sensors, Tdoa};
 use std::hint::black_box;
 
-/// 1000 random noise-free 3-pair samples (disjoint pairs), 3D.
-fn samples3() -> Vec<Vec<PairObs<3>>> {
-    (0..1000)
-        .map(|t| {
-            let mut rng = frame_rng(9, t);
-            let r = random_sensors::<3>(&mut rng, 6, 5.0);
-            let s = random_sensors::<3>(&mut rng, 1, 7.5)[0];
-            [(0, 1), (2, 3), (4, 5)]
-                .iter()
-                .map(|&(i, j)| PairObs {
-                    ri: r[i],
-                    rj: r[j],
-                    z: Tdoa::predict(&r, i, j, &s),
-                })
-                .collect()
-        })
-        .collect()
-}
-
 fn minimal(c: &mut Criterion) {
-    let s3 = samples3();
+    // noise-free samples: disjoint pairs (3D, 2D) and a reference star (3D)
+    let s3 = minimal_samples::<3>(9, 1000, 6, &[(0, 1), (2, 3), (4, 5)]);
     let mut out = Vec::with_capacity(8);
     let mut k = 0;
     c.bench_function("minimal/pairs3_3d", |b| {
@@ -40,21 +22,7 @@ fn minimal(c: &mut Criterion) {
             out.len()
         })
     });
-    let s2: Vec<Vec<PairObs<2>>> = (0..1000)
-        .map(|t| {
-            let mut rng = frame_rng(10, t);
-            let r = random_sensors::<2>(&mut rng, 4, 5.0);
-            let s = random_sensors::<2>(&mut rng, 1, 7.5)[0];
-            [(0, 1), (2, 3)]
-                .iter()
-                .map(|&(i, j)| PairObs {
-                    ri: r[i],
-                    rj: r[j],
-                    z: Tdoa::predict(&r, i, j, &s),
-                })
-                .collect()
-        })
-        .collect();
+    let s2 = minimal_samples::<2>(10, 1000, 4, &[(0, 1), (2, 3)]);
     let mut out2 = Vec::with_capacity(4);
     c.bench_function("minimal/pairs2_2d", |b| {
         b.iter(|| {
@@ -63,20 +31,7 @@ fn minimal(c: &mut Criterion) {
             out2.len()
         })
     });
-    let sr: Vec<Vec<PairObs<3>>> = (0..1000)
-        .map(|t| {
-            let mut rng = frame_rng(11, t);
-            let r = random_sensors::<3>(&mut rng, 4, 5.0);
-            let s = random_sensors::<3>(&mut rng, 1, 7.5)[0];
-            (1..4)
-                .map(|i| PairObs {
-                    ri: r[i],
-                    rj: r[0],
-                    z: Tdoa::predict(&r, i, 0, &s),
-                })
-                .collect()
-        })
-        .collect();
+    let sr = minimal_samples::<3>(11, 1000, 4, &[(1, 0), (2, 0), (3, 0)]);
     c.bench_function("minimal/reference_3d", |b| {
         b.iter(|| {
             k = (k + 1) % sr.len();

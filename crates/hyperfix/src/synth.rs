@@ -41,6 +41,31 @@ pub fn random_sensors<const D: usize>(rng: &mut Rng, n: usize, half: f64) -> Vec
     (0..n).map(|_| uniform_point(rng, &lo, &hi)).collect()
 }
 
+/// `count` random noise-free minimal samples for benchmarks and profiling: sensors in a 10 m box,
+/// a source in a 15 m box, the given `pairs` of sensors (`n_sensors` of them), from `seed`.
+pub fn minimal_samples<const D: usize>(
+    seed: u64,
+    count: u64,
+    n_sensors: usize,
+    pairs: &[(usize, usize)],
+) -> Vec<Vec<crate::minimal::PairObs<D>>> {
+    (0..count)
+        .map(|t| {
+            let mut rng = frame_rng(seed, t);
+            let r = random_sensors::<D>(&mut rng, n_sensors, 5.0);
+            let s = random_sensors::<D>(&mut rng, 1, 7.5)[0];
+            pairs
+                .iter()
+                .map(|&(i, j)| crate::minimal::PairObs {
+                    ri: r[i],
+                    rj: r[j],
+                    z: Tdoa::predict(&r, i, j, &s),
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// The 12-microphone room of paper 000 (a 4.0 x 4.6 x 1.5 m volume): microphones on the walls of
 /// the box at two heights, a fixed layout so every run sees the same array.
 pub fn room12() -> Vec<Point<3>> {
