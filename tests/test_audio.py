@@ -279,3 +279,37 @@ def test_core_stream_never_crashes_on_random_arguments(
         return
     assert out["silent"].shape == (out["frames"].size, n_channels)
     assert (np.abs(out["lag"]) <= lag + 0.5 + 1e-9).all()
+
+
+def test_huge_window_or_peaks_are_input_errors_before_any_allocation(tmp_path: Path, mics) -> None:  # type: ignore[no-untyped-def]
+    rng = np.random.default_rng(SEED + 9)
+    rec = write(tmp_path / "r.wav", delayed(6000, [0.0, 1.0, 2.0], rng))
+    for settings, message in (
+        ({"window": 2**32}, "window"),
+        ({"window": 2**40}, "window"),
+        ({"peaks": 10**9}, "peaks"),
+    ):
+        with pytest.raises(hyperfix.InputError, match=message):
+            tdoa_pool(rec, mics, settings=GccSettings(**settings))
+    with pytest.raises(hyperfix.InputError, match="shorter than one window"):
+        tdoa_pool(rec, mics, settings=GccSettings(window=1 << 20, max_lag=100))
+    # the core's own caps, for callers of the binding
+    for kwargs in ({"window_len": 2**32}, {"peaks": 10**9}):
+        with pytest.raises(hyperfix.InputError):
+            hyperfix._core.GccStream(3, 96000.0, np.array([0]), np.array([1]), np.array([10]), **kwargs)
+
+
+def test_cli_tdoa_checks_its_output_before_the_gcc(tmp_path: Path, cli, mics) -> None:  # type: ignore[no-untyped-def]
+    from hyperfix.io import write_sensors
+
+    rng = np.random.default_rng(SEED + 10)
+    rec = write(tmp_path / "r.wav", delayed(6000, [0.0, 1.0, 2.0], rng))
+    write_sensors(tmp_path / "S.csv", mics)
+    (tmp_path / "isdir").mkdir()
+    r = cli("tdoa", rec, "--sensors", tmp_path / "S.csv", "--out", tmp_path / "isdir")
+    assert r.code == 2 and "is a directory" in r.err
+    r = cli("tdoa", rec, "--sensors", tmp_path / "S.csv", "--out", tmp_path / "pool.CSV.GZ", "--window", "1024", "--hop", "512")
+    assert r.code == 0, r.err
+    import gzip
+
+    assert gzip.open(tmp_path / "pool.CSV.GZ").readline().startswith(b"frame,i,j,z")

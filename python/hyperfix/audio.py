@@ -347,9 +347,10 @@ class GccSettings:
     interpolation: str = "parabolic"
 
     def __post_init__(self) -> None:
-        as_int("window", self.window, minimum=4)
+        # the core's caps (MAX_WINDOW, MAX_PEAKS): beyond them one frame needs gigabytes
+        as_int("window", self.window, minimum=4, maximum=1 << 22)
         as_int("hop", self.hop, minimum=1)
-        as_int("peaks", self.peaks, minimum=1)
+        as_int("peaks", self.peaks, minimum=1, maximum=1024)
         as_int("min_separation", self.min_separation, minimum=1)
         as_int("lag_margin", self.lag_margin, minimum=0)
         if self.max_lag != "auto":
@@ -545,6 +546,11 @@ def tdoa_pool(
         raise InputError("sensors: GCC-PHAT needs at least 2 sensors")
     columns = _channel_map(rec, n, channels)
     fs = rec.sample_rate
+    if rec.n_samples < st.window:
+        raise InputError(
+            f"{rec.paths[0]}: the recording ({rec.n_samples} samples) is shorter than one window "
+            f"({st.window} samples)"
+        )
     i, j = _pairs(n)
     if st.max_lag == "auto":
         lags = _core.geometric_lag_bounds_py(sensors.positions, i, j, fs, c, st.lag_margin)
@@ -702,7 +708,7 @@ def write_pool_stream(
 
     def write(fh: IO[bytes]) -> None:
         out: Any = (
-            gzip.GzipFile(fileobj=fh, mode="wb", compresslevel=3) if os.fspath(path).endswith(".gz") else fh
+            gzip.GzipFile(fileobj=fh, mode="wb", compresslevel=3) if os.fspath(path).lower().endswith(".gz") else fh
         )
         out.write(b"frame,i,j,z,score,time\n")
 

@@ -108,6 +108,26 @@ def _positive(v: float) -> bool:
     return math.isfinite(v) and v > 0
 
 
+def check_outputs(paths: Sequence[str | os.PathLike[str]]) -> None:
+    """Before any work: the outputs are distinct files whose directories exist.
+
+    Raises
+    ------
+    InputError
+        When two outputs are the same file, an output is a directory, or its directory is missing.
+    """
+    targets = [Path(t) for t in paths]
+    if len({os.path.abspath(t) for t in targets}) != len(targets):
+        names = ", ".join(str(t) for t in targets)
+        raise InputError(f"the output files must be different ({names})")
+    for t in targets:
+        parent = t.parent if str(t.parent) else Path(".")
+        if not parent.is_dir():
+            raise InputError(f"{t}: the directory {parent} does not exist")
+        if t.is_dir():
+            raise InputError(f"{t}: is a directory")
+
+
 def _write_outputs(writes: Sequence[tuple[Path, Callable[[Path], None]]]) -> None:
     """Write several outputs as one transaction: all of them, or none and every old file kept.
 
@@ -121,19 +141,15 @@ def _write_outputs(writes: Sequence[tuple[Path, Callable[[Path], None]]]) -> Non
         When two outputs are the same file, or an output's directory does not exist.
     """
     targets = [Path(t) for t, _ in writes]
-    if len({os.path.abspath(t) for t in targets}) != len(targets):
-        names = ", ".join(str(t) for t in targets)
-        raise InputError(f"the output files must be different ({names})")
-    for t in targets:
-        parent = t.parent if str(t.parent) else Path(".")
-        if not parent.is_dir():
-            raise InputError(f"{t}: the directory {parent} does not exist")
-        if t.is_dir():
-            raise InputError(f"{t}: is a directory")
-    staged = [t.with_name(f".hyperfix-{os.getpid()}-{k}-{t.name}") for k, t in enumerate(targets)]
+    check_outputs(targets)
+    # Short staging names that keep the target's suffixes (writers choose formats by suffix).
+    staged = [t.with_name(f".hf-{os.getpid()}-{k}{''.join(t.suffixes[-2:])}") for k, t in enumerate(targets)]
     try:
-        for (_, write), tmp in zip(writes, staged, strict=True):
-            write(tmp)
+        for (t, (_, write), tmp) in zip(targets, writes, staged, strict=True):
+            try:
+                write(tmp)
+            except OSError as e:
+                raise InputError(f"{t}: cannot write it ({e.strerror or e})") from None
     except BaseException:
         for tmp in staged:
             tmp.unlink(missing_ok=True)
@@ -450,8 +466,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from hyperfix.io import write_sensors, write_tdoa, write_truth
 
     c = _speed_of_sound(args)
-    scene = _simulate_scene(args, c)
     out_dir = Path(args.out_dir)
+    # the explicit outputs outside --out-dir are checked before the (possibly long) simulation
+    explicit = [p for p in (args.sensors_out, args.tdoa_out, args.truth_out, args.sensors_est_out) if p]
+    check_outputs([p for p in explicit if Path(p).parent != out_dir])  # out_dir is created below
+    scene = _simulate_scene(args, c)
     named = [(args.sensors_out, "S.csv"), (args.tdoa_out, "M.csv"), (args.truth_out, "T.csv")]
     if scene.sensors_est is not None:
         named.append((args.sensors_est_out, "S_est.csv"))
@@ -796,8 +815,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="write S.csv, M.csv and T.csv of a seeded scene",
         description="Without --dataset: a sensor layout, a moving source and noisy TDOAs of "
         "every pair. With --dataset: a pool shaped like paper 000's dataset (a) one hypothesis, "
-        "sigma 2 samples; (b) as (a) with 20 %% missing and 20 %% outliers; (c) four hypotheses "
-        "per pair, sigma 5 samples, about 86 %% outliers, half of them wall echoes; (d) as (c), "
+        "sigma 2 samples; (b) as (a) with 20 % missing and 20 % outliers; (c) four hypotheses "
+        "per pair, sigma 5 samples, about 86 % outliers, half of them wall echoes; (d) as (c), "
         "plus S_est.csv: the microphone positions with errors of --mic-error, for the locator. "
         "--sigma, --missing, --outliers and --hypotheses then override the dataset's values.",
     )

@@ -123,6 +123,9 @@ def _cmd_tdoa(args: argparse.Namespace) -> int:
     c = _speed(args)
     settings = _settings(args)
     sensors = read_sensors(args.sensors)
+    from hyperfix.cli import check_outputs
+
+    check_outputs([args.out])  # before the GCC, which may take long
     rep = write_pool_stream(
         args.out,
         args.recordings,
@@ -161,10 +164,13 @@ def _region(text: str | None) -> Any:
 
 
 def _cmd_track(args: argparse.Namespace) -> int:
-    from hyperfix.cli import _write_outputs
+    from hyperfix.cli import _write_outputs, check_outputs
     from hyperfix.io import read_sensors, read_truth, write_estimates, write_tdoa
     from hyperfix.track import track
 
+    if args.plot and Path(args.plot).suffix.lower() != ".png":
+        raise InputError(f"--plot {args.plot}: the track figure is a PNG; give a name ending in .png")
+    check_outputs([p for p in (args.out, args.pool_out, args.plot, args.html) if p])
     c = _speed(args)
     settings = _settings(args)
     if not (math.isfinite(args.threshold) and args.threshold > 0):

@@ -588,7 +588,8 @@ def atomic_write(path: PathLike, write: Callable[[IO[bytes]], None]) -> None:
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
+        # a short name: a long target name plus a long prefix would exceed NAME_MAX
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".hf-", suffix=".tmp")
     except OSError as e:
         raise OSError(e.errno, f"cannot write {os.fspath(path)}: {e.strerror}") from None
     try:

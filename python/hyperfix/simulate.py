@@ -313,6 +313,8 @@ def simulate(
     for name, v in (("missing", miss), ("outliers", outl)):
         if not 0.0 <= v <= 1.0:
             raise InputError(f"{name} = {v}: must be a fraction in [0, 1]")
+    if miss >= 1.0:
+        raise InputError(f"missing = {miss}: must be < 1 (with every pair missing there is no frame)")
     k_hyp = as_int("hypotheses", hypotheses, minimum=1, maximum=100)
     rate = as_float("frame_rate", frame_rate, positive=True)
     if not np.isfinite((f - 1) / rate):
@@ -328,6 +330,7 @@ def simulate(
         n = as_int("n_sensors", n_sensors, minimum=d + 1, maximum=1000)
         r = random_layout(n, d, rng)
     n = r.shape[0]
+    _check_size(f * (n * (n - 1) // 2) * k_hyp)
     truth = source_path(f, d)
     ii, jj = np.triu_indices(n, 1)
     p = ii.shape[0]
@@ -371,6 +374,19 @@ def simulate(
     # A frame whose pairs all went missing has no rows, so it is not a frame of the TDOA file.
     present = np.isin(np.arange(f), table.labels)
     return Scene(sensors, table, TruthTable(np.arange(f)[present], truth[present]), sd, s, model)
+
+
+#: Most measurement rows a simulation may make (about 2.4 GB in memory, 3.3 GB of CSV).
+MAX_ROWS = 50_000_000
+
+
+def _check_size(rows: int) -> None:
+    """InputError before anything is allocated when a scene would exceed :data:`MAX_ROWS`."""
+    if rows > MAX_ROWS:
+        raise InputError(
+            f"the scene would have {rows:,} measurement rows (frames x pairs x hypotheses), more than "
+            f"{MAX_ROWS:,}: simulate fewer frames, sensors or hypotheses (or several seeds)"
+        )
 
 
 def _fraction(name: str, value: float | None) -> float | None:
@@ -488,11 +504,14 @@ def simulate_pool(
         shape.hypotheses if hypotheses is None else as_int("hypotheses", hypotheses, minimum=1, maximum=100)
     )
     miss = _fraction("missing", missing)
+    if miss is not None and miss >= 1.0:
+        raise InputError(f"missing = {miss}: must be < 1 (with every pair missing there is no frame)")
     outl = _fraction("outliers", outliers)
     echo = as_float("echo_share", echo_share)
     if not 0.0 <= echo <= 1.0:
         raise InputError(f"echo_share = {echo}: must be a fraction in [0, 1]")
     r = room12()
+    _check_size(f * (len(r) * (len(r) - 1) // 2) * k_hyp)
     truth = room_path(f, rate)
     pool = _core.simulate_pool(
         r,

@@ -243,7 +243,7 @@ def track_pool(
     if not isinstance(pool, TdoaTable):
         raise InputError(f"pool: expected a TdoaTable, got {type(pool).__name__}")
     thr = as_float("threshold", threshold, positive=True)
-    jump = None if max_jump is None else as_float("max_jump", max_jump, positive=True)
+    jump = None if max_jump is None else as_float("max_jump", max_jump, positive=True, finite=False)
     box = _region(sensors, region)
     all_frames = pool.labels if frames is None else np.unique(np.asarray(frames, dtype=np.int64))
     if all_frames.size == 0:

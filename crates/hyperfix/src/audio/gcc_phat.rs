@@ -36,6 +36,8 @@ use rustfft::num_complex::Complex;
 use std::sync::Arc;
 
 /// Paper 000's window length (samples at 96 kHz).
+/// Largest frame window (samples): 44 s at 96 kHz; beyond it one frame alone needs gigabytes.
+pub const MAX_WINDOW: usize = 1 << 22;
 pub const WINDOW_LEN_DEFAULT: usize = 2048;
 /// Paper 000's hop (samples).
 pub const HOP_DEFAULT: usize = 1000;
@@ -274,6 +276,13 @@ impl GccPhat {
         let w = opts.window_len;
         if w < 4 {
             return Err(Error::invalid("window", w, "must be >= 4 samples"));
+        }
+        if w > MAX_WINDOW {
+            return Err(Error::invalid(
+                "window",
+                w,
+                "must be <= 4194304 samples (MAX_WINDOW; the buffers of every channel and pair grow with it)",
+            ));
         }
         if opts.hop == 0 {
             return Err(Error::invalid("hop", opts.hop, "must be >= 1 sample"));

@@ -11,6 +11,9 @@
 use crate::error::{Error, Result};
 
 /// One peak of a correlation: lag in (fractional) samples and interpolated value.
+/// Most candidates per pair and frame (the scratch of every pair grows with it).
+pub const MAX_PEAKS: usize = 1024;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Peak {
     /// Lag in samples (fractional after interpolation); `r` peaks at `lag = (t_i - t_j) fs`.
@@ -108,6 +111,13 @@ impl PeakOptions {
     pub fn validate(&self) -> Result<()> {
         if self.count == 0 {
             return Err(Error::invalid("peaks", self.count, "must be >= 1"));
+        }
+        if self.count > MAX_PEAKS {
+            return Err(Error::invalid(
+                "peaks",
+                self.count,
+                "must be <= 1024 per pair and frame (MAX_PEAKS)",
+            ));
         }
         if self.min_separation == 0 {
             return Err(Error::invalid(

@@ -792,9 +792,23 @@ pub fn smooth_path<const D: usize>(
     if max_jump.is_finite() {
         trusted = drop_jumps(&trusted, max_jump, JUMP_WINDOW_FRAMES);
     }
-    let start = fill_initial(&trusted, times)
-        .or_else(|| fill_initial(init, times))
-        .ok_or_else(|| Error::invalid("init", "all empty", "no frame has an initial position"))?;
+    if init.iter().all(Option::is_none) {
+        return Err(Error::invalid(
+            "init",
+            "all empty",
+            "no frame has an initial position",
+        ));
+    }
+    // Falling back to the untrusted starts would silently undo the tests the caller asked for.
+    let start = fill_initial(&trusted, times).ok_or_else(|| {
+        Error::invalid(
+            "init",
+            "no trusted start",
+            "every start failed the start tests (too few pairs within the threshold, or farther \
+             than max_jump from its neighbours): lower min_start_inliers, raise max_jump, or \
+             give better starts",
+        )
+    })?;
     // Gauge frame (identity rotation when the sensors stay fixed).
     let (rot, origin, frozen) = if opts.refine_sensors {
         let (a, b, c) = gauge_sensors(&ctx.sensors);
