@@ -142,3 +142,28 @@ def test_a_directory_given_as_audio_is_named_as_such(tmp_path) -> None:  # type:
 
     with pytest.raises(InputError, match="is a directory"):
         open_recording(tmp_path)
+
+
+def test_calibration_and_track_api_misuse_are_input_errors() -> None:
+    from hyperfix import calibrate as cal
+    from hyperfix.track import track_pool
+
+    with pytest.raises(InputError, match="mapping"):
+        cal.fit_clocks([1, 2])  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="at least 3"):
+        cal.match_onsets([], max_spread_s=0.01)
+    with pytest.raises(InputError, match="duplicate"):
+        cal.match_onsets([np.array([1.0]), np.array([1.0]), np.array([1.0])], max_spread_s=0.01, receivers=["a", "a", "b"])
+    with pytest.raises(InputError, match="not symmetric"):
+        cal.classical_mds(np.array([[0.0, 1.0, 2.0], [1.5, 0.0, 1.0], [2.0, 1.0, 0.0]]))
+    with pytest.raises(InputError, match="at least 3"):
+        cal.fit_clock(np.array([]), np.array([]), np.array([]))
+    sc = hyperfix_simulate_pool()
+    with pytest.raises(InputError, match="always locates with ransac"):
+        track_pool(sc.sensors, sc.tdoa, method="ml")
+
+
+def hyperfix_simulate_pool():  # type: ignore[no-untyped-def]
+    import hyperfix
+
+    return hyperfix.simulate_pool(dataset="a", frames=5, seed=1)

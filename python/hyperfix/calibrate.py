@@ -813,7 +813,16 @@ def procrustes(
 def classical_mds(distances: npt.ArrayLike, dim: int = 2) -> dict[str, Any]:
     """Classical MDS of a complete ``(n, n)`` distance matrix (m): ``positions`` ``(n, dim)``,
     ``eigenvalues`` and the non-Euclidean diagnostic ``negative_energy``."""
-    return dict(_core.classical_mds(as_float_array("distances", distances, 2), as_int("dim", dim, minimum=1)))
+    d = as_float_array("distances", distances, 2)
+    if d.shape[0] != d.shape[1]:
+        raise InputError(f"distances: expected a square (n, n) matrix, got shape {d.shape}")
+    if not np.allclose(d, d.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(d).max(initial=0.0)))):
+        k = np.unravel_index(int(np.argmax(np.abs(d - d.T))), d.shape)
+        raise InputError(
+            f"distances: not symmetric (distances[{k[0]}, {k[1]}] = {d[k]:g}, "
+            f"distances[{k[1]}, {k[0]}] = {d[k[1], k[0]]:g})"
+        )
+    return dict(_core.classical_mds(d, as_int("dim", dim, minimum=1)))
 
 
 def smacof(
@@ -893,7 +902,7 @@ def fit_clock(
     """
     kf = as_float("keep_fraction", keep_fraction, positive=True)
     s, m, r = (as_float_array(n, v, 1) for n, v in (("send", send), ("receive", receive), ("reply", reply)))
-    if 0 < s.shape[0] < MIN_CLOCK_PINGS and s.shape == m.shape == r.shape:
+    if s.shape[0] < MIN_CLOCK_PINGS and s.shape == m.shape == r.shape:
         raise InputError(
             f"{s.shape[0]} ping(s); the offset and drift regression needs at least {MIN_CLOCK_PINGS}"
         )
@@ -969,6 +978,8 @@ def read_pings(path: str | Path) -> dict[str, FloatArray]:
 
 def fit_clocks(pings: Mapping[str, npt.ArrayLike], *, keep_fraction: float = 0.5) -> dict[str, ClockFit]:
     """:func:`fit_clock` for every node of ``{node: (P, 3) [send, receive, reply]}``."""
+    if not isinstance(pings, Mapping):
+        raise InputError(f"pings: expected a mapping {{node: (P, 3) array}}, got {type(pings).__name__}")
     out = {}
     for node, t in pings.items():
         a = as_float_array(f"pings of {node}", t, 2)
@@ -1124,6 +1135,11 @@ def match_onsets(
     ids = [str(k) for k in range(len(lists))] if receivers is None else [str(r) for r in receivers]
     if len(ids) != len(lists):
         raise InputError(f"receivers: {len(ids)} ids for {len(lists)} onset lists")
+    if len(lists) < 3:
+        raise InputError(f"onsets: {len(lists)} receiver(s); matching events needs at least 3")
+    dup = sorted({r for r in ids if ids.count(r) > 1})
+    if dup:
+        raise InputError(f"receivers: duplicate id(s) {', '.join(map(repr, dup))}")
     d = _core.match_onsets(
         lists,
         as_float("max_spread_s", max_spread_s, positive=True),

@@ -259,6 +259,8 @@ def track_pool(
     else:
         t = all_frames.astype(float)
     d = sensors.dimension
+    if "method" in ransac:
+        raise InputError(f"method = {ransac['method']!r}: track always locates with ransac")
     seconds: dict[str, float] = {}
     position = np.full((all_frames.size, d), np.nan)
     status = np.full(all_frames.size, "underdetermined", dtype=object)
