@@ -108,15 +108,17 @@ def _positive(v: float) -> bool:
     return math.isfinite(v) and v > 0
 
 
-def check_outputs(paths: Sequence[str | os.PathLike[str]]) -> None:
-    """Before any work: the outputs are distinct files whose directories exist.
+def check_outputs(paths: Sequence[str | os.PathLike[str] | None]) -> list[Path]:
+    """Before any work: the outputs (``None`` entries are outputs not asked for) are distinct
+    files in existing, writable directories. Returns them as paths.
 
     Raises
     ------
     InputError
-        When two outputs are the same file, an output is a directory, or its directory is missing.
+        When two outputs are the same file, an output is a directory, or its directory is missing
+        or not writable.
     """
-    targets = [Path(t) for t in paths]
+    targets = [Path(t) for t in paths if t is not None]
     if len({os.path.abspath(t) for t in targets}) != len(targets):
         names = ", ".join(str(t) for t in targets)
         raise InputError(f"the output files must be different ({names})")
@@ -126,6 +128,9 @@ def check_outputs(paths: Sequence[str | os.PathLike[str]]) -> None:
             raise InputError(f"{t}: the directory {parent} does not exist")
         if t.is_dir():
             raise InputError(f"{t}: is a directory")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"{t}: the directory {parent} is not writable")
+    return targets
 
 
 def _write_outputs(writes: Sequence[tuple[Path, Callable[[Path], None]]]) -> None:

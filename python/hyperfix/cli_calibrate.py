@@ -52,28 +52,11 @@ def _triplet(text: str) -> list[str]:
 
 
 def _check_outputs(*paths: str | None) -> list[Path]:
-    """Check the output files before anything is computed (the given ones; ``None`` = not asked).
+    """Check the output files before anything is computed (``None`` = not asked); see
+    :func:`hyperfix.cli.check_outputs`."""
+    from hyperfix.cli import check_outputs
 
-    Raises
-    ------
-    InputError
-        Two outputs are the same file, an output is a directory, or its directory does not exist
-        or is not writable.
-    """
-    import os
-
-    targets = [Path(t) for t in paths if t is not None]
-    if len({os.path.abspath(t) for t in targets}) != len(targets):
-        raise InputError(f"the output files must be different ({', '.join(str(t) for t in targets)})")
-    for t in targets:
-        parent = t.parent if str(t.parent) else Path(".")
-        if not parent.is_dir():
-            raise InputError(f"{t}: the directory {parent} does not exist")
-        if t.is_dir():
-            raise InputError(f"{t}: is a directory")
-        if not os.access(parent, os.W_OK | os.X_OK):
-            raise InputError(f"{t}: the directory {parent} is not writable")
-    return targets
+    return check_outputs(paths)
 
 
 def _commit(writes: Sequence[tuple[Path, Any]]) -> None:
